@@ -20,6 +20,13 @@ class ConvertConfig:
     text: str | None = None
 
 
+def _tasks():
+    # imported when a generation verb runs, so `msq info` does not load torch
+    import msq.tasks.cli
+
+    return msq.tasks.cli
+
+
 def convert(overrides: list[str]) -> None:
     from msq.io import read_motion, save_bvh
 
@@ -55,13 +62,29 @@ COMMANDS = {
     "convert": Command("BVH/AMC/NPZ -> Motion NPZ or BVH (configs/convert.yaml)", convert),
     "info": Command("print a motion file's frames, rate, height and provenance", info),
     "compose": Command("compose two motions' MSQ tokens: mode=temporal at=F | mode=spatial "
-                       "scale=S (a=, b=, checkpoint=, out=)",
+                       "scale=S (a=, b=, checkpoint=, out=) [reharmonise=true generator=DIR "
+                       "text= window= width=]",
                        # imported when the verb runs, so `msq info` does not load torch
                        lambda o: __import__("msq.compose", fromlist=["main"]).main(o)),
+    "generate": Command("text -> motion: text=\"...\" [length=FRAMES] out=F.npz [video=F.mp4] "
+                        "[checkpoint=DIR steps= cfg= temperature= top_k= seed= num=N] "
+                        "(configs/generate.yaml)", lambda o: _tasks().generate_main(o)),
+    "control": Command("pelvis trajectory control: trajectory=T.npy [text=...] out=F.npz "
+                       "(configs/control.yaml); prints the pelvis error in cm",
+                       lambda o: _tasks().control_main(o)),
+    "inpaint": Command("regenerate part of a motion: source=F mode=prefix|suffix|inbetween|"
+                       "upper|lower [keep=0.3] [text=...] out=F.npz (configs/inpaint.yaml)",
+                       lambda o: _tasks().inpaint_main(o)),
+    "edit": Command("text-based editing: source=F text=\"...\" out=F.npz with an edit bundle "
+                    "(configs/edit.yaml)", lambda o: _tasks().edit_main(o)),
     "train-tokenizer": Command("train the MSQ tokenizer: data=DIR out=DIR steps=N "
                                "[representation=h3d263|joints66] (configs/train/tokenizer.yaml)",
                                lambda o: __import__("msq.train.tokenizer",
                                                     fromlist=["main"]).main(o)),
+    "train-transformer": Command("train the masked transformer: data=DIR out=DIR steps=N "
+                                 "[task=t2m|edit] (configs/train/transformer.yaml)",
+                                 lambda o: __import__("msq.train.transformer",
+                                                      fromlist=["main"]).main(o)),
     "reconstruct": Command("tokenize and decode a motion: checkpoint=DIR input=FILE.bvh|.npz "
                            "[out=FILE.npz] [fps=F]; prints MPJPE",
                            lambda o: __import__("msq.train.evaluate",

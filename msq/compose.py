@@ -17,6 +17,14 @@ tokenizer's `decode`; `compose_features` does encode -> compose -> decode in one
 
 The inputs are Motion NPZ files; they are resampled explicitly to the checkpoint's frame rate
 (20 fps for h3d263, 30 fps for joints66) and encoded with its representation.
+
+Re-harmonisation (`reharmonise=true`, needs a generator bundle `generator=DIR`, whose tokenizer
+then encodes A and B): after composing, the tokens around the seam are re-masked and the
+masked transformer regenerates them with every other token fixed (`msq.tasks.reharmonise`).
+Temporal: on every scale the tokens whose centre (k + 0.5) / n_s lies within `window` / 2 of
+the cut `at` (`seam_mask`). Spatial: all tokens of the `width` scales after the cut, i.e. B's
+coarsest scales `scale .. scale + width - 1` (0-based; `boundary_mask`), so A's coarse parts stay
+exactly as they were and B's detail is redrawn to fit them.
 """
 
 from __future__ import annotations
@@ -117,6 +125,32 @@ def compose_features(tokenizer: MSQTokenizer, feats_a: np.ndarray | Tensor,
     return tokenizer.decode(ids, lengths=[frames])
 
 
+def seam_mask(counts: Sequence[int], at: float, window: float) -> list[Tensor]:
+    """Per scale `(n_s,)` bool: True for tokens whose centre time (k + 0.5) / n_s is within
+    `window` / 2 of the cut `at` (fractions of the motion). At least the token at the cut is
+    taken on every scale, so a narrow window still touches each scale's seam."""
+    if not 0.0 <= at <= 1.0 or not 0.0 < window <= 1.0:
+        raise ValueError(f"at={at}, window={window}: expected at in [0, 1] and window in (0, 1]")
+    out = []
+    for n in counts:
+        centre = (torch.arange(n, dtype=torch.float64) + 0.5) / n
+        near = (centre - at).abs() <= window / 2
+        cut = int(split_index(int(n), at))   # first token taken from B
+        near[max(cut - 1, 0): cut + 1] = True  # A's last and B's first token
+        out.append(near)
+    return out
+
+
+def boundary_mask(counts: Sequence[int], scale: int, width: int = 1) -> list[Tensor]:
+    """Per scale `(n_s,)` bool: True on every token of scales `scale .. scale + width - 1`
+    (0-based; with `spatial_compose(scale=scale)` these are B's coarsest scales)."""
+    if not 0 <= scale < len(counts) or width < 1:
+        raise ValueError(f"scale={scale}, width={width}: expected 0 <= scale < {len(counts)} "
+                         "(B must contribute a scale) and width >= 1")
+    return [torch.full((n,), scale <= s < scale + width, dtype=torch.bool)
+            for s, n in enumerate(counts)]
+
+
 # ---- CLI --------------------------------------------------------------------------------------
 
 
@@ -127,8 +161,16 @@ class ComposeConfig:
     mode: str = "temporal"    # temporal | spatial
     at: float = 0.5           # temporal: fraction of the motion taken from A
     scale: int = 1            # spatial: scales 1..scale from A, the rest from B
-    checkpoint: str = "???"   # tokenizer folder (config.json + model.safetensors)
+    checkpoint: str | None = None  # tokenizer folder (config.json + model.safetensors)
     out: str = "???"          # output Motion NPZ
+    reharmonise: bool = False  # regenerate the seam with a generator bundle
+    generator: str = "checkpoints/msq-t2m"  # generator bundle (reharmonise=true)
+    text: str | None = None   # text condition for the regeneration
+    window: float = 0.2       # temporal: fraction of the motion re-masked around the cut
+    width: int = 1            # spatial: scales re-masked after the cut
+    steps: int = 5
+    seed: int = 0
+    video: str | None = None  # optional MP4 of the result
 
 
 def parse_overrides(overrides: Sequence[str]) -> ComposeConfig:
@@ -144,6 +186,8 @@ def parse_overrides(overrides: Sequence[str]) -> ComposeConfig:
     if merged.mode not in MODES:
         raise ConfigError(f"compose: mode={merged.mode!r}; expected one of {list(MODES)}")
     missing = sorted(OmegaConf.missing_keys(merged))
+    if merged.checkpoint is None and not merged.reharmonise:
+        missing = sorted(missing + ["checkpoint"])
     if missing:
         raise ConfigError(f"compose: missing {', '.join(k + '=' for k in missing)}; usage: "
                           f"{USAGE}")
@@ -164,18 +208,53 @@ def main(overrides: Sequence[str]) -> None:
     from msq.tokenizer import MSQTokenizer
 
     cfg = parse_overrides(overrides)
-    tokenizer = MSQTokenizer.from_pretrained(cfg.checkpoint)
+    gen = None
+    if cfg.reharmonise:
+        from msq.transformer_io import load_generator
+
+        gen = load_generator(cfg.generator)
+        tokenizer = gen.tokenizer
+    else:
+        tokenizer = MSQTokenizer.from_pretrained(cfg.checkpoint)
     feats_a = _features(Motion.load(cfg.a), tokenizer, "a")
     feats_b = _features(Motion.load(cfg.b), tokenizer, "b")
     if len(feats_a) != len(feats_b):
         print(f"cropping both motions to {min(len(feats_a), len(feats_b))} feature frames "
               f"(a has {len(feats_a)}, b has {len(feats_b)})")
-    feats = compose_features(tokenizer, feats_a, feats_b, cfg.mode, at=cfg.at, scale=cfg.scale)
+    if gen is None:
+        feats = compose_features(tokenizer, feats_a, feats_b, cfg.mode, at=cfg.at,
+                                 scale=cfg.scale)
+        regenerated = 0
+    else:
+        feats, regenerated = _reharmonised_features(gen, feats_a, feats_b, cfg)
     joints = tokenizer.representation.decode(feats.cpu().numpy())
     how = f"at={cfg.at}" if cfg.mode == "temporal" else f"scale={cfg.scale}"
     meta = {"composed": {"a": cfg.a, "b": cfg.b, "mode": cfg.mode, "at": cfg.at,
-                         "scale": cfg.scale, "checkpoint": cfg.checkpoint}}
-    out = Motion(joints=joints, fps=tokenizer.fps, text=f"{cfg.mode} composition ({how})",
-                 meta=meta).save(cfg.out)
+                         "scale": cfg.scale, "checkpoint": cfg.checkpoint,
+                         "reharmonise": cfg.reharmonise, "regenerated_tokens": regenerated}}
+    motion = Motion(joints=joints, fps=tokenizer.fps, text=cfg.text or
+                    f"{cfg.mode} composition ({how})", meta=meta)
+    if cfg.video:
+        from msq.video import write_video
+
+        write_video(motion.joints, cfg.video, motion.fps, title=motion.text)
+    out = motion.save(cfg.out)
+    extra = f", {regenerated} seam tokens regenerated" if gen is not None else ""
     print(f"{cfg.mode} composition ({how}) of {cfg.a} and {cfg.b} -> {out}: "
-          f"{len(joints)} frames at {tokenizer.fps:g} fps")
+          f"{len(joints)} frames at {tokenizer.fps:g} fps{extra}")
+
+
+def _reharmonised_features(gen, feats_a: np.ndarray, feats_b: np.ndarray, cfg: ComposeConfig
+                           ) -> tuple[Tensor, int]:
+    """Compose A and B with `gen`'s tokenizer, re-mask the seam, regenerate, decode."""
+    from msq.tasks import reharmonise
+
+    frames = min(len(feats_a), len(feats_b))
+    tok = gen.tokenizer
+    ids = compose_ids(tok.encode(feats_a[:frames]), tok.encode(feats_b[:frames]), cfg.mode,
+                      at=cfg.at, scale=cfg.scale)
+    counts = [len(i) for i in ids]
+    regen = (seam_mask(counts, cfg.at, cfg.window) if cfg.mode == "temporal"
+             else boundary_mask(counts, cfg.scale, cfg.width))
+    new = reharmonise(gen, ids, regen, text=cfg.text, steps=cfg.steps, seed=cfg.seed)
+    return tok.decode(new, lengths=[frames])[0], int(sum(int(r.sum()) for r in regen))

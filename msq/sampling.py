@@ -15,8 +15,10 @@ trajectory control, inpainting and editing. The count n is per sample and counts
 
 from __future__ import annotations
 
+import contextlib
 import math
 from collections.abc import Sequence
+from dataclasses import dataclass
 
 import torch
 from torch import Tensor
@@ -42,6 +44,27 @@ def counts_tensor(lengths: Tensor | Sequence[int] | Sequence[Sequence[int]], num
     return t.contiguous()
 
 
+@dataclass(frozen=True)
+class Speedups:
+    """The sampler's exact speed-ups, each switchable so tools/bench_sampling.py can measure it
+    and tests can check that it changes no id. All on by default.
+
+    cache_condition: encode the condition once per run, not once per iteration;
+    batch_guidance: the conditional and unconditional passes of CFG as one forward of 2B;
+    inference_mode: run under torch.inference_mode (off = autograd records every op);
+    masked_rows_only: softmax / top-k / Gumbel only at still-masked positions (the others are
+    never read); the noise is still drawn for every position so the random stream is unchanged.
+    """
+
+    cache_condition: bool = True
+    batch_guidance: bool = True
+    inference_mode: bool = True
+    masked_rows_only: bool = True
+
+
+NO_SPEEDUPS = Speedups(False, False, False, False)
+
+
 def _filter_top_k(logits: Tensor, top_k: int | None) -> Tensor:
     if top_k is None or top_k <= 0 or top_k >= logits.shape[-1]:
         return logits
@@ -49,33 +72,59 @@ def _filter_top_k(logits: Tensor, top_k: int | None) -> Tensor:
     return logits.masked_fill(logits < kth, float("-inf"))
 
 
-def _draw(logits: Tensor, temperature: float, generator: torch.Generator) -> Tensor:
-    """(..., K) logits -> (...,) sampled ids (Gumbel-max with the seeded generator)."""
+def _draw(logits: Tensor, temperature: float, generator: torch.Generator,
+          rows: Tensor | None = None) -> Tensor:
+    """(B, n, K) logits -> (B, n) sampled ids (Gumbel-max with the seeded generator). `rows`
+    (B, n) bool: only there are ids drawn (others are 0), from the same noise as without it."""
     if temperature <= 0:
         return logits.argmax(-1)
     u = torch.rand(logits.shape, generator=generator, device=logits.device)
+    if rows is not None:
+        out = torch.zeros(logits.shape[:-1], dtype=torch.long, device=logits.device)
+        out[rows] = _draw_from(logits[rows], temperature, u[rows])
+        return out
+    return _draw_from(logits, temperature, u)
+
+
+def _draw_from(logits: Tensor, temperature: float, u: Tensor) -> Tensor:
     gumbel = -torch.log((-torch.log(u.clamp(1e-20, 1.0))).clamp(min=1e-20))
     return (logits / temperature + gumbel).argmax(-1)
 
 
-@torch.inference_mode()
 def sample(model: MaskedTransformer, cond: Condition | None,
            lengths: Tensor | Sequence[int] | Sequence[Sequence[int]], steps: int = 5, *,
            temperature: float = 1.0, top_k: int | None = None, cfg_scale: float = 1.0,
            seed: int | None = 0, fixed_ids: Sequence[Tensor] | None = None,
-           fixed_mask: Sequence[Tensor] | None = None) -> list[Tensor]:
+           fixed_mask: Sequence[Tensor] | None = None, speedups: Speedups | None = None
+           ) -> list[Tensor]:
     """Generate ids per scale: list of (B, n_s_max) LongTensor, -1 beyond each sample's counts.
 
     cond: the condition (None = unconditional); lengths: token counts per scale, flat (S,) or
     (B, S); steps: K iterations; cfg_scale w: logits = uncond + w (cond - uncond) (1 = no
     guidance, no extra pass); seed: makes the run reproducible (None = nondeterministic);
     fixed_ids/fixed_mask: per scale (B, n_s_max) ids and bool mask of tokens no iteration may
-    change (fixed positions beyond a sample's counts are ignored).
+    change (fixed positions beyond a sample's counts are ignored). speedups: see `Speedups`
+    (None = all on); they change the speed only, never the ids.
     """
-    if steps < 1:
-        raise ValueError(f"steps must be >= 1, got {steps}")
+    sp = speedups or Speedups()
+    ctx = torch.inference_mode() if sp.inference_mode else contextlib.nullcontext()
     was_training = model.training
     model.eval()
+    try:
+        with ctx:
+            return _sample(model, cond, lengths, steps, temperature, top_k, cfg_scale, seed,
+                           fixed_ids, fixed_mask, sp)
+    finally:
+        model.train(was_training)
+
+
+def _sample(model: MaskedTransformer, cond: Condition | None,
+            lengths: Tensor | Sequence[int] | Sequence[Sequence[int]], steps: int,
+            temperature: float, top_k: int | None, cfg_scale: float, seed: int | None,
+            fixed_ids: Sequence[Tensor] | None, fixed_mask: Sequence[Tensor] | None,
+            sp: Speedups) -> list[Tensor]:
+    if steps < 1:
+        raise ValueError(f"steps must be >= 1, got {steps}")
     dev = next(model.parameters()).device
     counts = counts_tensor(lengths, model.num_scales, cond.batch_size if cond else None).to(dev)
     batch, widths = counts.shape[0], counts.max(0).values.tolist()
@@ -102,42 +151,76 @@ def sample(model: MaskedTransformer, cond: Condition | None,
             ids[s][:, : fi.shape[1]] = torch.where(sub, fi, ids[s][:, : fi.shape[1]])
 
     guided = cond is not None and cfg_scale != 1.0
-    ctoks, cmask = model.encode_condition(cond, batch)
-    if guided:  # conditional and unconditional passes batched into one
-        # second half: every condition token dropped but the null one, as in training's dropout
-        ctoks2 = torch.cat([ctoks, ctoks])
-        cmask2 = torch.cat([cmask, torch.zeros_like(cmask)])
-        cmask2[:, 0] = True
+    encoded = _ConditionTokens(model, cond, batch, guided, sp) if sp.cache_condition else None
 
     flat_real = torch.cat(real, 1)
     flat_fixed = torch.cat(fixed, 1)
     free = flat_real & ~flat_fixed                                           # (B, N)
     n_free = free.sum(1)                                                     # (B,)
     masked = free.clone()
+    mask_id = torch.cat([torch.full((w,), m, device=dev) for w, m in
+                         zip(widths, model.mask_ids, strict=True)])
     for k in range(1, steps + 1):
         if not bool(masked.any()):  # everything fixed or decided: nothing left to predict
             break
-        if guided:
-            out = model([torch.cat([t, t]) for t in ids], counts=torch.cat([counts, counts]),
-                        cond_tokens=(ctoks2, cmask2))
-            logits = [u + cfg_scale * (c - u) for c, u in (o.chunk(2) for o in out)]
-        else:
-            logits = model(ids, counts=counts, cond_tokens=(ctoks, cmask))
+        enc = encoded or _ConditionTokens(model, cond, batch, guided, sp)
+        logits = enc.logits(ids, counts, cfg_scale)
         confs, preds = [], []
-        for lg in logits:
-            probs = lg.float().softmax(-1)
-            pred = _draw(_filter_top_k(lg.float(), top_k), temperature, gen)
-            preds.append(pred)
-            confs.append(probs.gather(-1, pred[..., None])[..., 0])
+        for lg, rows in zip(logits, masked.split(widths, 1), strict=True):
+            preds.append(pred := _predict(lg, rows if sp.masked_rows_only else None, top_k,
+                                          temperature, gen))
+            confs.append(_confidence(lg, pred, rows if sp.masked_rows_only else None))
         pred = torch.cat(preds, 1)
         conf = torch.cat(confs, 1).masked_fill(~masked, math.inf)             # only masked compete
         flat_ids = torch.where(masked, pred, torch.cat(ids, 1))
         n_mask = torch.ceil(cosine_schedule(k / steps) * n_free.double()).long()
         ranks = conf.argsort(dim=1, stable=True).argsort(dim=1)
         masked = (ranks < n_mask[:, None]) & masked
-        mask_id = torch.cat([torch.full((w,), m, device=dev) for w, m in
-                             zip(widths, model.mask_ids, strict=True)])
         flat_ids = torch.where(masked, mask_id.expand_as(flat_ids), flat_ids)
         ids = list(flat_ids.split(widths, 1))
-    model.train(was_training)
     return [torch.where(r, t, torch.full_like(t, PAD)) for t, r in zip(ids, real, strict=True)]
+
+
+def _predict(lg: Tensor, rows: Tensor | None, top_k: int | None, temperature: float,
+             gen: torch.Generator) -> Tensor:
+    """(B, n, K) logits -> (B, n) drawn ids; with `rows`, only those rows are computed."""
+    return _draw(_filter_top_k(lg.float(), top_k), temperature, gen, rows)
+
+
+def _confidence(lg: Tensor, pred: Tensor, rows: Tensor | None) -> Tensor:
+    """Probability (before temperature and top-k) of each drawn id, (B, n); 0 off `rows`."""
+    if rows is None:
+        return lg.float().softmax(-1).gather(-1, pred[..., None])[..., 0]
+    out = torch.zeros(pred.shape, dtype=torch.float32, device=pred.device)
+    out[rows] = lg[rows].float().softmax(-1).gather(-1, pred[rows][:, None])[:, 0]
+    return out
+
+
+class _ConditionTokens:
+    """The encoded condition of one run and the forward pass(es) that use it."""
+
+    def __init__(self, model: MaskedTransformer, cond: Condition | None, batch: int,
+                 guided: bool, sp: Speedups) -> None:
+        self.model, self.guided, self.batched = model, guided, sp.batch_guidance
+        self.cond = model.encode_condition(cond, batch)
+        # the unconditional pass: every condition token dropped but the null one, as in
+        # training's condition dropout
+        ctoks, cmask = self.cond
+        self.uncond = ctoks, torch.zeros_like(cmask)
+        self.uncond[1][:, 0] = True
+        if guided and self.batched:
+            self.both = torch.cat([ctoks, ctoks]), torch.cat([cmask, self.uncond[1]])
+
+    def logits(self, ids: list[Tensor], counts: Tensor, cfg_scale: float) -> list[Tensor]:
+        """Per scale (B, n_s, K_s) logits, guided (uncond + w (cond - uncond)) when asked."""
+        model = self.model
+        if not self.guided:
+            return model(ids, counts=counts, cond_tokens=self.cond)
+        if self.batched:
+            out = model([torch.cat([t, t]) for t in ids], counts=torch.cat([counts, counts]),
+                        cond_tokens=self.both)
+            pairs = [o.chunk(2) for o in out]
+        else:
+            pairs = zip(model(ids, counts=counts, cond_tokens=self.cond),
+                        model(ids, counts=counts, cond_tokens=self.uncond), strict=True)
+        return [u + cfg_scale * (c - u) for c, u in pairs]

@@ -4,12 +4,17 @@ Per scale s (coarse to fine, `msq.scales`), an encoder E_s over that scale's fea
 gives z_s `(B, n, d)` with n = ceil(T / 4). Residual quantization, coarse to fine:
 
     f_0 = 0
-    z~_s = FSQ_s(Inter(z_s - f_{s-1}, n_s))     # n_s tokens, ids = FSQ_s indices
+    z~_s = FSQ_s(Inter(z_s - sg(f_{s-1}), n_s))     # n_s tokens, ids = FSQ_s indices
     z^_s = Inter(z~_s, n)
     f_s  = f_{s-1} + z^_s
 
-and one decoder D(f_S) -> features. Decoding a subset of scales sums only their z^_s: scales
-`range(s)` is the paper's "MSQ(1, s)", all but s is "without scale s".
+and one decoder D(f_S) -> features. The stop-gradient sg (as residual VQ implementations do): with
+straight-through rounding, a finer residual would otherwise subtract the coarser scales'
+gradient again, and the coarse encoders, starved of reconstruction signal, collapse to a few
+codes (the first shipped checkpoints used 2-4 of 1000 codes on scales 1-3).
+
+Decoding a subset of scales sums only their z^_s: scales `range(s)` is the paper's "MSQ(1, s)",
+all but s is "without scale s".
 
 Conventions chosen here (see also msq/tokenizer_modules.py):
 - Scales are 0-based (`preset.scales[i]`); the paper's "scale 1" is index 0.
@@ -271,7 +276,7 @@ class MSQTokenizer(nn.Module):
             k = counts[:, s].tolist()
             down = batch_interpolation(n_list, k, n_max, max(k), z.device)
             up = batch_interpolation(k, n_list, max(k), n_max, z.device)
-            q, idx = fsq(interpolate(z - f, down))
+            q, idx = fsq(interpolate(z - f.detach(), down))
             f = f + interpolate(q, up)
             ids.append(idx.masked_fill(~length_mask(counts[:, s], max(k)), -1))
             sums.append(f)

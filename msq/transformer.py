@@ -38,7 +38,7 @@ class TransformerConfig:
     """Hydra group `transformer` (configs/transformer/default.yaml)."""
 
     codebook_sizes: list[int] = field(default_factory=lambda: [1000] * 6)  # K_s per scale
-    width: int = 256
+    width: int = 128
     depth: int = 4
     heads: int = 4
     ff_mult: int = 4

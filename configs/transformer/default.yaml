@@ -1,7 +1,13 @@
 # The masked transformer of stage 2 (hydra group `transformer`; typed by
-# msq.transformer.TransformerConfig). Default sized for CPU training (about 6 M parameters).
+# msq.transformer.TransformerConfig). Default sized for CPU training and sampling (2.5 M
+# parameters: the smallest of the three below, the one that meets the sampling targets of
+# tools/bench_sampling.py on 2 cores by CPU time).
+# Measured s/step, batch 32 of 196-frame motions (210 motion tokens + text), 1 thread, AdamW,
+# on the shared 2-core box under load (load average ~8, so an idle core is faster):
+#   width 256 depth 4: 6.5 M params, 12.4 s/step | width 192 depth 4: 4.3 M, 7.3 s/step
+#   width 128 depth 4: 2.5 M params,  3.7 s/step
 codebook_sizes: [1000, 1000, 1000, 1000, 1000, 1000]  # K_s per scale (the tokenizer's codebooks)
-width: 256               # model width
+width: 128               # model width (192 trains ~2x slower on CPU, 256 ~3.4x)
 depth: 4                 # transformer blocks
 heads: 4                 # attention heads (width must divide)
 ff_mult: 4               # feed-forward hidden = ff_mult * width

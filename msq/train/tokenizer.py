@@ -17,24 +17,23 @@ nccl on GPU, each rank a DistributedSampler share; rank 0 alone writes files.
 
 from __future__ import annotations
 
-import base64
 import json
-import math
 import os
 import sys
 import time
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
-import numpy as np
 import torch
 from safetensors.torch import load_file, save_file
 from torch import nn
 
-from msq.atomic import atomic_path, write_text_atomic
+from msq.atomic import atomic_path
 from msq.config import SHARED_DATA, compose
 from msq.tokenizer import MSQTokenizer, TokenizerConfig
+from msq.train import common as C
 from msq.train import data as D
+from msq.train.common import lr_at  # noqa: F401 (re-exported: tests and callers use it)
 
 
 @dataclass
@@ -74,14 +73,6 @@ class TrainConfig:
     tokenizer: TokenizerConfig = field(default_factory=TokenizerConfig)
 
 
-def lr_at(cfg: TrainConfig, step: int) -> float:
-    """Linear warm-up to `lr`, then cosine down to `min_lr` at `steps`."""
-    if step < cfg.warmup:
-        return cfg.lr * (step + 1) / cfg.warmup
-    frac = min(1.0, (step - cfg.warmup) / max(1, cfg.steps - cfg.warmup))
-    return cfg.min_lr + 0.5 * (cfg.lr - cfg.min_lr) * (1.0 + math.cos(math.pi * frac))
-
-
 class _LossOnly(nn.Module):
     """What DDP wraps: forward returns plain tensors, so gradient hooks see all outputs."""
 
@@ -115,67 +106,32 @@ def build_data(cfg: TrainConfig, model: MSQTokenizer) -> tuple[D.MotionWindows,
 
 # ---- checkpoints ---------------------------------------------------------------------------
 
-def _rng_b64() -> str:
-    return base64.b64encode(torch.get_rng_state().numpy().tobytes()).decode()
-
-
 def save_checkpoint(directory: Path, model: MSQTokenizer, opt: torch.optim.Optimizer,
                     ema: dict[str, torch.Tensor] | None, step: int, extra: dict) -> None:
     directory.mkdir(parents=True, exist_ok=True)
-    sd = opt.state_dict()
-    tensors = {f"state.{i}.{k}": v.detach().cpu().contiguous()
-               for i, st in sd["state"].items() for k, v in st.items()}
-    with atomic_path(directory / "optimizer.safetensors") as tmp:
-        save_file(tensors, str(tmp))
+    groups = C.save_optimizer(directory / "optimizer.safetensors", opt)
     if ema is not None:
         with atomic_path(directory / "ema.safetensors") as tmp:
             save_file({k: v.contiguous() for k, v in ema.items()}, str(tmp))
     model.save_pretrained(directory)
-    # state.json last: its step says the other files are complete for that step
-    state = {"step": step, "param_groups": sd["param_groups"], "torch_rng": _rng_b64(), **extra}
-    write_text_atomic(directory / "state.json", json.dumps(state, indent=1) + "\n")
+    C.write_state(directory, {"step": step, "param_groups": groups, "torch_rng": C.rng_b64(),
+                              **extra})
 
 
 def load_checkpoint(directory: Path, model: MSQTokenizer, opt: torch.optim.Optimizer,
                     ema: dict[str, torch.Tensor] | None) -> dict:
     state = json.loads((directory / "state.json").read_text())
-    weights = load_file(str(directory / "model.safetensors"))
-    model.load_state_dict(weights)
-    flat = load_file(str(directory / "optimizer.safetensors"))
-    per: dict[int, dict[str, torch.Tensor]] = {}
-    for key, v in flat.items():
-        _, i, k = key.split(".", 2)
-        per.setdefault(int(i), {})[k] = v
-    opt.load_state_dict({"state": per, "param_groups": state["param_groups"]})
+    model.load_state_dict(load_file(str(directory / "model.safetensors")))
+    C.load_optimizer(directory / "optimizer.safetensors", opt, state["param_groups"])
     if ema is not None:
         ema.update(load_file(str(directory / "ema.safetensors")))
-    rng = np.frombuffer(base64.b64decode(state["torch_rng"]), dtype=np.uint8).copy()
-    torch.set_rng_state(torch.from_numpy(rng))
+    torch.set_rng_state(C.state_from_b64(state["torch_rng"]))
     return state
 
 
 def plot_curves(csv_path: Path, png_path: Path) -> None:
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    rows = [line.split(",") for line in csv_path.read_text().splitlines()]
-    head, rows = rows[0], rows[1:]
-    col = {h: i for i, h in enumerate(head)}
-    fig, ax = plt.subplots(1, 2, figsize=(10, 3.5))
-    for name in ("loss", "recon", "val_recon"):
-        pts = [(int(r[col["step"]]), float(r[col[name]])) for r in rows if r[col[name]]]
-        if pts:
-            ax[0].plot(*zip(*pts, strict=True), label=name, marker="o" if "val" in name else "")
-    ax[0].set(xlabel="step", ylabel="loss (normalised L1)", yscale="log")
-    ax[0].legend()
-    pts = [(int(r[col["step"]]), float(r[col["lr"]])) for r in rows]
-    ax[1].plot(*zip(*pts, strict=True))
-    ax[1].set(xlabel="step", ylabel="lr")
-    fig.tight_layout()
-    fig.savefig(png_path, dpi=100)
-    plt.close(fig)
+    C.plot_curves(csv_path, png_path, ("loss", "recon", "val_recon"),
+                  ylabel="loss (normalised L1)")
 
 
 # ---- the loop ------------------------------------------------------------------------------
@@ -192,13 +148,7 @@ def heldout_recon(model: MSQTokenizer, held: D.MotionWindows, limit: int = 256) 
 
 
 def train(cfg: TrainConfig) -> Path:
-    world = int(os.environ.get("WORLD_SIZE", "1"))
-    rank = int(os.environ.get("RANK", "0"))
-    if world > 1:
-        backend = "nccl" if torch.cuda.is_available() else "gloo"
-        torch.distributed.init_process_group(backend)
-    device = torch.device(f"cuda:{int(os.environ.get('LOCAL_RANK', 0))}"
-                          if torch.cuda.is_available() else "cpu")
+    rank, world, device = C.init_distributed()
     if cfg.threads:
         torch.set_num_threads(cfg.threads)
     torch.manual_seed(cfg.seed)
@@ -298,10 +248,7 @@ def train(cfg: TrainConfig) -> Path:
             # stop_at pauses a run without changing its lr schedule (resume continues it)
             budget_hit = (cfg.max_minutes > 0 and t_spent > cfg.max_minutes * 60) or (
                 0 < cfg.stop_at <= step)
-            if world > 1:  # every rank must stop at the same step
-                flag = torch.tensor([float(budget_hit)], device=device)
-                torch.distributed.all_reduce(flag)
-                budget_hit = bool(flag.item() > 0)
+            budget_hit = C.any_rank(budget_hit, world, device)  # all ranks stop together
             if step % cfg.save_every == 0 or step == cfg.steps or budget_hit:
                 checkpoint()
             if step >= cfg.steps or budget_hit:
@@ -311,18 +258,7 @@ def train(cfg: TrainConfig) -> Path:
         bar.close()
     if lead and (out / "ckpt" / "state.json").is_file() is False:
         checkpoint()
-    if world > 1:
-        # the replicas must agree bit for bit: gather every rank's weight checksum
-        flat = torch.cat([p.detach().reshape(-1).double() for p in model.parameters()])
-        probe = torch.stack([flat.sum(), (flat * torch.arange(len(flat), dtype=flat.dtype,
-                                                               device=flat.device)).sum()])
-        gathered = [torch.zeros_like(probe) for _ in range(world)]
-        torch.distributed.all_gather(gathered, probe)
-        if lead:
-            write_text_atomic(out / "replicas.json", json.dumps(
-                [g.tolist() for g in gathered]) + "\n")
-        torch.distributed.barrier()
-        torch.distributed.destroy_process_group()
+    C.finish_distributed(model, world, lead, out)
     return out / "final"
 
 

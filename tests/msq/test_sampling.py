@@ -110,3 +110,55 @@ def test_tiny_overfit() -> None:
         opt.step()
     out = sample(model, cond, lengths, steps=5, temperature=0.0, seed=0)
     assert all(torch.equal(o, d) for o, d in zip(out, data, strict=True)), float(loss.detach())
+
+
+@pytest.mark.parametrize("cfg_scale", [1.0, 3.0])
+def test_speedups_change_no_id(cfg_scale: float) -> None:
+    """Every speed-up, alone and all together, gives the ids of the unoptimised path."""
+    lengths = torch.tensor([[3, 5, 6], [2, 4, 5]])
+    g = torch.Generator().manual_seed(5)
+    fixed_ids = [torch.randint(0, 8, (2, n), generator=g) for n in (3, 5, 6)]
+    fixed_mask = [torch.rand(2, n, generator=g) < 0.3 for n in (3, 5, 6)]
+    cond = Condition(text=torch.randn(2, 6, generator=g), words=torch.randn(2, 4, 6, generator=g),
+                     words_mask=torch.tensor([[True] * 4, [True, True, False, False]]))
+    torch.manual_seed(0)
+    model = MaskedTransformer(TransformerConfig(codebook_sizes=SIZES, width=32, depth=2, heads=4,
+                                                dropout=0.0, text_dim=6))  # with word tokens
+
+    def run(sp: sampling.Speedups, temperature: float = 1.3) -> list[torch.Tensor]:
+        return sample(model, cond, lengths, steps=4, temperature=temperature, top_k=5,
+                      cfg_scale=cfg_scale, seed=3, fixed_ids=fixed_ids, fixed_mask=fixed_mask,
+                      speedups=sp)
+
+    ref = run(sampling.NO_SPEEDUPS)
+    assert all(bool((r[0] >= 0).all()) for r in ref)  # sample 0 fills every scale's width
+    singles = [sampling.Speedups(**{f: f == name for f in ("cache_condition", "batch_guidance",
+                                                          "inference_mode", "masked_rows_only")})
+               for name in ("cache_condition", "batch_guidance", "inference_mode",
+                            "masked_rows_only")]
+    for sp in [*singles, sampling.Speedups()]:
+        assert all(torch.equal(a, b) for a, b in zip(run(sp), ref, strict=True)), sp
+    greedy = run(sampling.NO_SPEEDUPS, temperature=0.0)
+    assert all(torch.equal(a, b) for a, b in
+               zip(run(sampling.Speedups(), temperature=0.0), greedy, strict=True))
+    # the default path is the all-on one, and it differs from another seed (the test can fail)
+    other = sample(model, cond, lengths, steps=4, temperature=1.3, top_k=5, cfg_scale=cfg_scale,
+                   seed=4, fixed_ids=fixed_ids, fixed_mask=fixed_mask)
+    assert not all(torch.equal(a, b) for a, b in zip(other, ref, strict=True))
+
+
+def test_guided_logits_batched_equal_separate() -> None:
+    """CFG's one 2B forward gives the logits of two separate passes (within float rounding)."""
+    model = tiny()
+    cond = text(2)
+    counts = torch.tensor([[3, 5, 6], [2, 4, 5]])
+    ids = [torch.where(torch.arange(n) < counts[:, s, None], torch.randint(0, 9, (2, n)), PAD)
+           for s, n in enumerate((3, 5, 6))]
+    with torch.inference_mode():
+        on = sampling._ConditionTokens(model, cond, 2, True, sampling.Speedups())
+        off = sampling._ConditionTokens(model, cond, 2, True, sampling.NO_SPEEDUPS)
+        a, b = on.logits(ids, counts, 4.0), off.logits(ids, counts, 4.0)
+        plain = model(ids, cond, counts=counts)
+    for x, y, p in zip(a, b, plain, strict=True):
+        assert torch.allclose(x, y, atol=1e-5, rtol=1e-5)
+        assert not torch.allclose(x, p, atol=1e-3)  # guidance does change the logits

@@ -211,6 +211,41 @@ def test_loss_terms():
 # ---- config and checkpoints --------------------------------------------------------------------
 
 
+
+def test_finer_scales_do_not_cancel_the_coarse_gradient():
+    """Residual FSQ as in residual VQ: each scale quantizes `z_s - sg(f_{s-1})`. Without the
+    stop-gradient, straight-through rounding makes every finer residual subtract the coarser
+    scales' contribution again (f_s ~ z_s), so the coarse encoders learn little from the
+    reconstruction and their codebooks collapse. With it, what reaches z_1 through the final sum
+    is exactly what reaches it through its own quantized term."""
+    torch.manual_seed(5)
+    model = MSQTokenizer(**SMALL)
+    n = torch.tensor([16, 10])
+    zs = [torch.randn(2, 16, SMALL["latent_dim"], requires_grad=True) for _ in model.encoders]
+    _, sums, _ = model.quantize(zs, n)
+    w = torch.randn_like(sums[-1])
+    via_all = torch.autograd.grad((sums[-1] * w).sum(), zs[0], retain_graph=True)[0]
+    via_own = torch.autograd.grad((sums[0] * w).sum(), zs[0])[0]
+    assert float(via_own.abs().sum()) > 1e-3
+    assert torch.allclose(via_all, via_own, atol=1e-6)
+
+
+# ---- config and checkpoints --------------------------------------------------------------------
+
+
+
+def test_reconstruction_reaches_every_scale_encoder():
+    """With straight-through rounding, a residual `z_s - f_{s-1}` that is not detached cancels
+    the coarser scales' gradient (f_s ~ z_s), and only the last encoder learns from the
+    reconstruction; the coarse codebooks then collapse. Every encoder must get recon gradient."""
+    torch.manual_seed(5)
+    x, lengths = _batch([64, 40])
+    model = MSQTokenizer(**SMALL)
+    model(x, lengths).losses["recon"].backward()
+    for s, enc in enumerate(model.encoders):
+        grad = sum(float(p.grad.abs().sum()) for p in enc.parameters() if p.grad is not None)
+        assert grad > 1e-3, f"encoder of scale {s} gets no reconstruction gradient"
+
 def test_yaml_matches_the_dataclass_and_default_size():
     yaml_cfg = OmegaConf.load(CONFIG_DIR / "tokenizer" / "default.yaml")
     merged = OmegaConf.to_object(OmegaConf.merge(OmegaConf.structured(TokenizerConfig), yaml_cfg))

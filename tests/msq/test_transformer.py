@@ -45,7 +45,7 @@ def cond(batch: int) -> Condition:
 def test_default_config_and_yaml() -> None:
     cfg = transformer_config()
     assert cfg == TransformerConfig()
-    assert (cfg.width, cfg.depth, cfg.heads) == (256, 4, 4)
+    assert (cfg.width, cfg.depth, cfg.heads) == (128, 4, 4)
     assert transformer_config(["transformer.depth=2"]).depth == 2
     model = MaskedTransformer(TransformerConfig(codebook_sizes=[10, 10]))
     assert model.mask_ids == [10, 10]

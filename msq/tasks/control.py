@@ -1,0 +1,148 @@
+"""Pelvis trajectory control (`msq control`; the paper's Sec. 4.2).
+
+The asked trajectory `(T, 3)` (pelvis positions, metres, z-up, at the tokenizer's 20 fps) is
+written into h3d263 features: the pelvis channels (root angular velocity 0, root xz velocity,
+root height, the pelvis' own local velocity) come from the trajectory and every other channel is
+its dataset mean (zero in the normalised space), as are all channels of padding frames when
+`length` > T. The tokenizer quantizes those features; the scale-1 tokens (the pelvis scale,
+whose encoder reads only pelvis channels) are FIXED and every other scale is generated.
+
+Alignment: h3d263 motions start at the origin facing +y (z-up world). The asked trajectory is
+moved the same way: translated so its first point's xy is the origin (its height is kept: z is
+the pelvis height above the floor), and turned about z so its initial direction of travel (the
+first point more than `HEADING_MIN_M` away horizontally) is +y; a trajectory that never moves
+that far keeps its heading. Root rotation is 0 throughout (the features cannot know where the
+body faces; the model's other scales decide). The generated motion is put back into the asked
+frame by the inverse transform and the pelvis error is measured there, over the T asked frames.
+"""
+
+from __future__ import annotations
+
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+import torch
+
+from msq.axes import zup_to_yup
+from msq.motion import Motion
+from msq.sampling import sample
+from msq.tasks.common import (
+    TaskError,
+    check_bundle,
+    check_frames,
+    decode_features,
+    encode_ids,
+    ids_lists,
+    text_condition,
+    text_or_empty,
+    token_counts,
+)
+
+if TYPE_CHECKING:
+    from msq.transformer_io import Generator
+
+HEADING_MIN_M = 0.05     # travel (m) that defines the trajectory's initial heading
+MAX_SPEED_MS = 10.0      # faster than any human: the units are probably not metres
+MAX_SPAN_M = 100.0       # larger than any capture volume
+
+
+def check_trajectory(traj: Any, fps: float, where: str = "trajectory") -> np.ndarray:
+    """`(T, 3)` pelvis positions in metres -> float64 array, or TaskError saying what is wrong
+    (shape, NaN/inf, units that look like cm or mm)."""
+    arr = np.asarray(traj)
+    if arr.ndim != 2 or arr.shape[1] != 3 or not np.issubdtype(arr.dtype, np.number):
+        raise TaskError(f"{where}: expected a numeric (T, 3) array of pelvis positions (metres, "
+                        f"z-up), got shape {arr.shape} dtype {arr.dtype}")
+    if len(arr) < 2:
+        raise TaskError(f"{where}: expected at least 2 frames, got {len(arr)}")
+    if not np.isfinite(arr).all():
+        bad = int(np.argwhere(~np.isfinite(arr).all(1))[0, 0])
+        raise TaskError(f"{where}: NaN or inf at frame {bad}")
+    arr = arr.astype(np.float64)
+    speed = float(np.linalg.norm(np.diff(arr, axis=0), axis=1).max() * fps)
+    span = float((arr.max(0) - arr.min(0)).max())
+    if speed > MAX_SPEED_MS or span > MAX_SPAN_M:
+        raise TaskError(f"{where}: peak speed {speed:.1f} m/s and span {span:.1f} m at {fps:g} "
+                        f"fps are not human (limits {MAX_SPEED_MS:g} m/s, {MAX_SPAN_M:g} m): the "
+                        "positions are probably in cm or mm; give metres")
+    return arr
+
+
+def canonical_transform(traj: np.ndarray) -> tuple[np.ndarray, float]:
+    """`(T, 3)` z-up trajectory -> (xy origin (3,), yaw angle) such that
+    `rotate_z(traj - origin, yaw)` starts at the origin heading +y."""
+    origin = np.array([traj[0, 0], traj[0, 1], 0.0])
+    d = traj[:, :2] - traj[0, :2]
+    far = np.flatnonzero(np.linalg.norm(d, axis=1) > HEADING_MIN_M)
+    if not len(far):
+        return origin, 0.0
+    dx, dy = d[far[0]]
+    return origin, float(np.pi / 2 - np.arctan2(dy, dx))
+
+
+def rotate_z(points: np.ndarray, yaw: float) -> np.ndarray:
+    """Points `(..., 3)` rotated by `yaw` radians about +z."""
+    c, s = np.cos(yaw), np.sin(yaw)
+    out = np.array(points, dtype=np.float64, copy=True)
+    out[..., 0] = c * points[..., 0] - s * points[..., 1]
+    out[..., 1] = s * points[..., 0] + c * points[..., 1]
+    return out
+
+
+def trajectory_features(traj_canon: np.ndarray, mean: np.ndarray, frames: int) -> np.ndarray:
+    """Canonical z-up pelvis trajectory `(T, 3)` -> raw h3d263 features `(frames, 263)`: pelvis
+    channels from the trajectory on the first T frames, the mean everywhere else."""
+    t = len(traj_canon)
+    p = zup_to_yup(traj_canon)
+    p = np.concatenate([p, p[-1:] + (p[-1:] - p[-2:-1])])   # one more point for the last velocity
+    vel = np.diff(p, axis=0)                                  # (T, 3) y-up, facing = +z
+    feats = np.tile(np.asarray(mean, dtype=np.float64), (frames, 1))
+    feats[:t, 0] = 0.0
+    feats[:t, 1] = vel[:, 0]
+    feats[:t, 2] = vel[:, 2]
+    feats[:t, 3] = p[:t, 1]
+    feats[:t, 193:196] = vel
+    return feats.astype(np.float32)
+
+
+def control(gen: Generator, trajectory: Any, text: str | None = None, *,
+            length: int | None = None, steps: int = 5, temperature: float = 1.0,
+            top_k: int | None = None, cfg_scale: float = 1.0, seed: int | None = 0
+            ) -> tuple[Motion, float]:
+    """Generate a motion whose pelvis follows `trajectory` `(T, 3)` (metres, z-up, tokenizer
+    fps). `length` frames >= T (None = T). Returns (Motion in the asked frame, mean pelvis
+    error in cm over the T asked frames). See the module doc for the alignment."""
+    check_bundle(gen)
+    if gen.tokenizer.config.representation != "h3d263":
+        raise TaskError("trajectory control needs an h3d263 tokenizer, got "
+                        f"{gen.tokenizer.config.representation!r}")
+    traj = check_trajectory(trajectory, gen.tokenizer.fps)
+    t = len(traj)
+    frames = check_frames(gen, t if length is None else length, "trajectory length" if
+                          length is None else "length")
+    if frames < t:
+        raise TaskError(f"length={frames} is shorter than the trajectory ({t} frames)")
+    origin, yaw = canonical_transform(traj)
+    canon = rotate_z(traj - origin, yaw)
+    feats = trajectory_features(canon, gen.tokenizer.mean.cpu().numpy(), frames)
+    traj_ids = encode_ids(gen, feats)
+    text = text_or_empty(text)
+    cond = text_condition(gen, [text])[0] if text is not None else None
+    fixed_mask = [torch.zeros_like(i, dtype=torch.bool) for i in traj_ids]
+    fixed_mask[0] = traj_ids[0] >= 0
+    ids = sample(gen.transformer, cond, token_counts(gen, [frames]), steps,
+                 temperature=temperature, top_k=top_k, cfg_scale=cfg_scale, seed=seed,
+                 fixed_ids=traj_ids, fixed_mask=fixed_mask)
+    ids = [i.cpu() for i in ids]
+    out = decode_features(gen, ids, [frames])[0].numpy()
+    joints_canon = gen.tokenizer.representation.decode(out)
+    joints = rotate_z(joints_canon, -yaw) + origin
+    err_cm = float(np.linalg.norm(joints[:t, 0] - traj, axis=1).mean() * 100.0)
+    meta = {"task": "control", "trajectory_frames": t, "pelvis_error_cm": err_cm,
+            "yaw": yaw, "origin": origin.tolist(), "steps": steps, "seed": seed,
+            "scale1_ids": traj_ids[0][0].tolist()}
+    meta["ids"] = ids_lists(ids)
+    motion = Motion(joints=joints.astype(np.float32), fps=gen.tokenizer.fps, text=text or "",
+                    meta=meta)
+    return motion, err_cm
+

@@ -1,0 +1,199 @@
+"""Inpainting (`msq inpaint`; the paper's Appendix C.2) and re-harmonisation of composed ids.
+
+Temporal modes keep a fraction `keep` (default 0.3) of the source's frames: prefix keeps the
+first 30 % and generates the rest, suffix keeps the last 30 %, inbetween the first and the last
+15 %. Token k of a scale with n_s tokens covers frames [k W / n_s, (k + 1) W / n_s) of the latent
+window (W = downsample x latent steps, clipped to the T real frames), the same physical time on
+every scale; a token is FIXED (kept from the source's ids) when its whole span lies in kept
+frames, on every scale, and regenerated otherwise.
+
+Spatial modes name the body region to regenerate: `upper` regenerates torso, arms and head and
+keeps the pelvis, its trajectory and the legs; `lower` regenerates the legs (with their foot
+contacts) and keeps the pelvis, its trajectory and the upper body. The pelvis and the root
+trajectory are kept in both modes: every built-in scale contains the pelvis, and new legs under
+a kept upper body should walk the same path. The region's feature channels are set to their mean
+(0 in the normalised space), the features are quantized, and the tokens of every scale whose
+body parts lie only in the kept region are fixed (all their tokens); the other scales
+regenerate. With the built-in presets `upper` fixes scale 1 (pelvis) and `lower` fixes scales 1
+and 2 (pelvis; pelvis + torso).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from typing import TYPE_CHECKING
+
+import numpy as np
+import torch
+from torch import Tensor
+
+from msq.motion import Motion
+from msq.sampling import sample
+from msq.scales import body_mask
+from msq.skeleton import BODY_PARTS, NUM_JOINTS, UPPER_BODY
+from msq.tasks.common import (
+    TaskError,
+    check_bundle,
+    check_frames,
+    decode_features,
+    encode_ids,
+    ids_lists,
+    motion_features,
+    mpjpe_mm,
+    text_condition,
+    text_or_empty,
+    token_counts,
+)
+
+if TYPE_CHECKING:
+    from msq.transformer_io import Generator
+
+TEMPORAL = ("prefix", "suffix", "inbetween")
+SPATIAL = ("upper", "lower")
+MODES = TEMPORAL + SPATIAL
+DEFAULT_KEEP = 0.3
+
+
+def kept_frames(frames: int, mode: str, keep: float = DEFAULT_KEEP) -> np.ndarray:
+    """`(frames,)` bool: the frames a temporal mode keeps (inbetween: keep/2 at each end)."""
+    if mode not in TEMPORAL:
+        raise TaskError(f"mode={mode!r}: temporal modes are {list(TEMPORAL)}")
+    if not 0.0 < keep < 1.0:
+        raise TaskError(f"keep={keep}: expected a fraction strictly between 0 and 1")
+    mask = np.zeros(frames, dtype=bool)
+    if mode == "inbetween":
+        k = int(round(keep / 2 * frames))
+        mask[:k] = True
+        mask[frames - k:] = k > 0
+    else:
+        k = int(round(keep * frames))
+        if mode == "prefix":
+            mask[:k] = True
+        elif k:
+            mask[frames - k:] = True
+    return mask
+
+
+def temporal_fixed_mask(kept: np.ndarray, counts: Sequence[int], downsample: int
+                        ) -> list[Tensor]:
+    """Per scale `(1, n_s)` bool: True where token k's frame span
+    [k W / n_s, (k + 1) W / n_s) (W = downsample * latent steps, clipped to len(kept)) is all
+    kept. `counts`: n_s per scale."""
+    frames = len(kept)
+    window = downsample * -(-frames // downsample)
+    out = []
+    for n_s in counts:
+        fixed = torch.zeros(1, n_s, dtype=torch.bool)
+        for k in range(n_s):
+            lo = (k * window) // n_s
+            hi = min(-(-((k + 1) * window) // n_s), frames)
+            fixed[0, k] = lo < hi and bool(kept[lo:hi].all())
+        out.append(fixed)
+    return out
+
+
+def spatial_fixed_scales(gen: Generator, mode: str) -> tuple[list[int], tuple[int, ...]]:
+    """(0-based scales kept whole, joints kept) for a spatial mode."""
+    if mode not in SPATIAL:
+        raise TaskError(f"mode={mode!r}: spatial modes are {list(SPATIAL)}")
+    regen = set(UPPER_BODY if mode == "upper" else BODY_PARTS["legs"])
+    kept_joints = tuple(j for j in range(NUM_JOINTS) if j not in regen)
+    scales = [s for s, sc in enumerate(gen.tokenizer.preset)
+              if set(sc.joints) <= set(kept_joints)]
+    return scales, kept_joints
+
+
+def _check_fixed(fixed: Sequence[Tensor], real: Sequence[Tensor], what: str) -> None:
+    n_fixed = sum(int((f & r).sum()) for f, r in zip(fixed, real, strict=True))
+    n_real = sum(int(r.sum()) for r in real)
+    if n_fixed == 0:
+        raise TaskError(f"{what}: the mask keeps no token, so nothing of the source would "
+                        "survive; keep more frames or another mode")
+    if n_fixed == n_real:
+        raise TaskError(f"{what}: the mask keeps every token, so there is nothing to generate; "
+                        "keep fewer frames")
+
+
+def _root_relative(joints: np.ndarray) -> np.ndarray:
+    """`(T, J, 3)` -> joints relative to each frame's pelvis; the pelvis row keeps its height
+    (x = y = 0), so a wrong pelvis height still counts."""
+    out = joints - joints[:, :1]
+    out[:, 0, 2] = joints[:, 0, 2]
+    return out
+
+
+def inpaint(gen: Generator, motion: Motion, mode: str, *, text: str | None = None,
+            keep: float | None = None, steps: int = 5, temperature: float = 1.0,
+            top_k: int | None = None, cfg_scale: float = 1.0, seed: int | None = 0
+            ) -> tuple[Motion, float]:
+    """Regenerate the part of `motion` (at the tokenizer's fps) that `mode` does not keep.
+    Returns (Motion in the representation's canonical frame, error in mm of the kept part
+    against the source's canonical joints: MPJPE over kept frames for temporal modes, over the
+    kept joints of all frames for spatial modes, with joints taken relative to their frame's
+    pelvis, because a root trajectory integrated through regenerated frames shifts the kept
+    frames after them as a whole; `meta["kept_error_global_mm"]` has the unaligned figure).
+    `meta["fixed"]` counts fixed tokens per scale."""
+    check_bundle(gen)
+    if mode not in MODES:
+        raise TaskError(f"mode={mode!r}: expected one of {list(MODES)}")
+    feats = motion_features(gen, motion)
+    frames = check_frames(gen, len(feats), "source length")
+    rep = gen.tokenizer.representation
+    counts = gen.tokenizer.preset.token_counts(frames)
+    if mode in TEMPORAL:
+        kept = kept_frames(frames, mode, DEFAULT_KEEP if keep is None else keep)
+        src_ids = encode_ids(gen, feats)
+        fixed = temporal_fixed_mask(kept, counts, gen.tokenizer.downsample)
+    else:
+        if keep is not None:
+            raise TaskError(f"keep= applies to temporal modes, not mode={mode!r}")
+        scales, kept_joints = spatial_fixed_scales(gen, mode)
+        blank = feats.copy()
+        region = body_mask(rep, "upper" if mode == "upper" else "legs")
+        blank[:, region] = gen.tokenizer.mean.cpu().numpy()[region]
+        src_ids = encode_ids(gen, blank)
+        fixed = [torch.full((1, n), s in scales, dtype=torch.bool) for s, n in enumerate(counts)]
+    real = [i >= 0 for i in src_ids]
+    _check_fixed(fixed, real, f"inpaint mode={mode}")
+    text = text_or_empty(text)
+    cond = text_condition(gen, [text])[0] if text is not None else None
+    ids = sample(gen.transformer, cond, token_counts(gen, [frames]), steps,
+                 temperature=temperature, top_k=top_k, cfg_scale=cfg_scale, seed=seed,
+                 fixed_ids=src_ids, fixed_mask=fixed)
+    ids = [i.cpu() for i in ids]
+    joints = rep.decode(decode_features(gen, ids, [frames])[0].numpy())
+    ref = rep.decode(feats)
+    pick = (kept, slice(None)) if mode in TEMPORAL else (slice(None), list(kept_joints))
+    err_global = mpjpe_mm(joints[pick[0]][:, pick[1]], ref[pick[0]][:, pick[1]])
+    err = mpjpe_mm(_root_relative(joints)[pick[0]][:, pick[1]],
+                   _root_relative(ref)[pick[0]][:, pick[1]])
+    meta = {"task": "inpaint", "mode": mode, "keep": keep, "kept_error_mm": err,
+            "kept_error_global_mm": err_global,
+            "fixed": [int(f.sum()) for f in fixed], "steps": steps, "seed": seed,
+            "source": str(motion.meta.get("source", "")), "ids": ids_lists(ids)}
+    return Motion(joints=joints, fps=gen.tokenizer.fps, text=text or motion.text, meta=meta), err
+
+
+def reharmonise(gen: Generator, ids: Sequence[Tensor], regenerate: Sequence[Tensor], *,
+                text: str | None = None, steps: int = 5, temperature: float = 1.0,
+                top_k: int | None = None, cfg_scale: float = 1.0, seed: int | None = 0
+                ) -> list[Tensor]:
+    """Composed ids per scale `(n_s,)` or `(1, n_s)`; `regenerate` per scale bool of the same
+    shape (True = re-mask and let the transformer redraw it, with everything else fixed) ->
+    new ids per scale `(1, n_s)`. See msq.compose.seam_mask / boundary_mask for the masks."""
+    check_bundle(gen)
+    ids = [torch.as_tensor(i).reshape(1, -1).long() for i in ids]
+    regen = [torch.as_tensor(r).reshape(1, -1).bool() for r in regenerate]
+    if len(ids) != len(regen) or any(i.shape != r.shape for i, r in zip(ids, regen,
+                                                                        strict=True)):
+        raise TaskError("reharmonise: regenerate needs one mask per scale shaped like the ids")
+    real = [i >= 0 for i in ids]
+    fixed = [r & ~g for r, g in zip(real, regen, strict=True)]
+    _check_fixed(fixed, real, "reharmonise")
+    text = text_or_empty(text)
+    cond = text_condition(gen, [text])[0] if text is not None else None
+    counts = torch.stack([r.sum(1) for r in real], 1)
+    out = sample(gen.transformer, cond, counts, steps, temperature=temperature, top_k=top_k,
+                 cfg_scale=cfg_scale, seed=seed, fixed_ids=[i.clamp_min(0) for i in ids],
+                 fixed_mask=fixed)
+    return [o.cpu() for o in out]

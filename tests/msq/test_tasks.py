@@ -1,0 +1,190 @@
+"""Generation tasks (msq.tasks) on the real h3d263 tokenizer, a tiny random transformer and the
+real MiniLM text encoder: fixed tokens survive sampling, lengths and rates are what was asked,
+bad input gives specific errors. A random transformer makes no claim about motion quality."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+import torch
+
+from msq.tasks import TaskError, control, edit, generate, generate_ids, inpaint
+from msq.tasks.common import decode_features, encode_ids, motion_features, text_encoder
+from msq.tasks.control import canonical_transform, rotate_z, trajectory_features
+from msq.tasks.inpaint import kept_frames, temporal_fixed_mask
+from msq.text import TextEncoderError
+from tests.msq.tasks_helpers import MAX_STEPS, tiny_generator, walk_motion
+
+
+@pytest.fixture(scope="module")
+def gen():
+    torch.set_num_threads(1)
+    text_encoder(None)  # load MiniLM once, in setup (importing transformers takes seconds)
+    return tiny_generator()
+
+
+@pytest.fixture(scope="module")
+def source(gen):
+    motion = walk_motion(61)
+    feats = motion_features(gen, motion)
+    ids = encode_ids(gen, feats)
+    rec = gen.tokenizer.representation.decode(decode_features(gen, ids, [len(feats)])[0].numpy())
+    return motion, feats, ids, rec
+
+
+def test_generate_gives_the_asked_lengths_at_20_fps(gen):
+    motions = generate(gen, ["a person walks forward", "someone jumps"], [40, 24], seed=3)
+    assert [m.num_frames for m in motions] == [40, 24]
+    assert all(m.fps == 20.0 and m.joints.shape[1:] == (22, 3) for m in motions)
+    assert motions[1].text == "someone jumps"
+    for m, frames in zip(motions, [40, 24], strict=True):
+        assert [len(i) for i in m.meta["ids"]] == gen.tokenizer.preset.token_counts(frames)
+    again = generate(gen, ["a person walks forward", "someone jumps"], [40, 24], seed=3)
+    np.testing.assert_array_equal(again[0].joints, motions[0].joints)  # the seed decides
+    other = generate(gen, ["a person walks forward", "someone jumps"], [40, 24], seed=4)
+    assert other[0].meta["ids"] != motions[0].meta["ids"]
+
+
+def test_generate_length_from_the_estimator_or_a_clear_error(gen):
+    with pytest.raises(TaskError, match="no length estimator"):
+        generate(gen, "a person walks")
+    with_length = tiny_generator(length=True)
+    ids, frames = generate_ids(with_length, ["a person walks", "a person runs"])
+    assert all(8 <= f <= 4 * MAX_STEPS and f % 4 == 0 for f in frames)
+    assert [int((i[0] >= 0).sum()) for i in ids] == with_length.tokenizer.preset.token_counts(
+        frames[0])
+
+
+def test_generate_bad_input(gen, tmp_path):
+    with pytest.raises(TaskError, match="text 1 is empty"):
+        generate(gen, ["walk", "  "], 40)
+    with pytest.raises(TaskError, match=r"length=97 frames: the model supports 4\.\.96"):
+        generate(gen, "walk", 97)
+    with pytest.raises(TaskError, match="2 lengths for 1 texts"):
+        generate(gen, ["walk"], [40, 40])
+    bad = tiny_generator()
+    bad.text_model = str(tmp_path)  # a folder without config.json
+    with pytest.raises(TextEncoderError, match="not a transformers model"):
+        generate(bad, "walk", 40)
+
+
+def test_trajectory_features_decode_to_the_trajectory(gen):
+    t = np.arange(40) / 20.0
+    traj = np.stack([3 + 1.0 * t, 4 + 0.5 * np.sin(t), 0.9 + 0.02 * np.cos(6 * t)], 1)
+    origin, yaw = canonical_transform(traj)
+    canon = rotate_z(traj - origin, yaw)
+    np.testing.assert_allclose(canon[0, :2], 0.0, atol=1e-12)
+    far = canon[np.linalg.norm(canon[:, :2], axis=1) > 0.05][0]
+    assert abs(far[0]) < 1e-9 and far[1] > 0  # initial travel along +y
+    feats = trajectory_features(canon, gen.tokenizer.mean.numpy(), 48)
+    assert feats.shape == (48, 263)
+    np.testing.assert_allclose(feats[40:], np.tile(gen.tokenizer.mean.numpy(), (8, 1)))
+    pelvis = gen.tokenizer.representation.decode(feats[:40])[:, 0]
+    np.testing.assert_allclose(pelvis, canon, atol=1e-5)
+    np.testing.assert_allclose(rotate_z(pelvis, -yaw) + origin, traj, atol=1e-5)
+
+
+def test_control_fixes_the_trajectory_tokens(gen):
+    t = np.arange(48) / 20.0
+    traj = np.stack([1.0 + 1.2 * t, 2.0 + 0.3 * t, np.full_like(t, 0.9)], 1)
+    motion, err = control(gen, traj, "a person walks", seed=1)
+    origin, yaw = canonical_transform(traj)
+    want = encode_ids(gen, trajectory_features(rotate_z(traj - origin, yaw),
+                                               gen.tokenizer.mean.numpy(), 48))
+    assert motion.meta["ids"][0] == want[0][0].tolist()        # scale 1 is the trajectory's
+    assert motion.meta["ids"][1:] != [w[0].tolist() for w in want[1:]]  # the rest generated
+    assert motion.num_frames == 48 and motion.fps == 20.0
+    # the error is measured in the asked frame, on the returned motion
+    assert err == pytest.approx(np.linalg.norm(motion.joints[:, 0] - traj, axis=1).mean() * 100,
+                                rel=1e-4)
+
+
+@pytest.mark.parametrize("traj, message", [
+    (np.zeros((40, 2)), r"expected a numeric \(T, 3\) array"),
+    (np.full((40, 3), np.nan), "NaN or inf at frame 0"),
+    (np.stack([np.linspace(0, 300, 40), np.zeros(40), np.full(40, 90.0)], 1),
+     "probably in cm or mm"),
+    (np.stack([np.linspace(0, 10, 200), np.zeros(200), np.full(200, 0.9)], 1),
+     r"trajectory length=200 frames: the model supports 4\.\.96"),
+])
+def test_control_bad_trajectories(gen, traj, message):
+    with pytest.raises(TaskError, match=message):
+        control(gen, traj)
+
+
+def test_temporal_masks_cover_whole_tokens():
+    kept = kept_frames(60, "prefix")
+    assert kept.sum() == 18 and kept[:18].all()
+    assert kept_frames(60, "suffix")[-18:].all() and kept_frames(60, "suffix").sum() == 18
+    both = kept_frames(60, "inbetween")
+    assert both[:9].all() and both[-9:].all() and both.sum() == 18
+    fixed = temporal_fixed_mask(kept, [5, 15], 4)  # window 60 frames: 12 and 4 frames a token
+    assert fixed[0].tolist() == [[True, False, False, False, False]]
+    assert fixed[1][0].tolist() == [True] * 4 + [False] * 11  # [16, 20) straddles frame 18
+
+
+@pytest.mark.parametrize("mode", ["prefix", "suffix", "inbetween"])
+def test_inpaint_keeps_the_source_tokens(gen, source, mode):
+    motion, feats, src_ids, rec = source
+    out, err = inpaint(gen, motion, mode, text="a person walks", seed=2)
+    kept = kept_frames(len(feats), mode)
+    fixed = temporal_fixed_mask(kept, [i.shape[1] for i in src_ids], 4)
+    assert out.num_frames == len(feats)
+    n_fixed = 0
+    for got, want, f in zip(out.meta["ids"], src_ids, fixed, strict=True):
+        got = torch.tensor(got)
+        assert torch.equal(got[f[0]], want[0][f[0]])
+        n_fixed += int(f.sum())
+    assert out.meta["fixed"] == [int(f.sum()) for f in fixed] and n_fixed > 0
+    assert np.isfinite(err) and err == out.meta["kept_error_mm"]
+    if mode == "prefix":  # frames under fixed tokens of every scale decode near the source
+        # (not exactly: the decoder's receptive field reaches into regenerated tokens)
+        inner = np.linalg.norm(out.joints[:8] - rec[:8], axis=-1).mean() * 1000
+        outer = np.linalg.norm(out.joints[30:] - rec[30:], axis=-1).mean() * 1000
+        assert inner < 60.0 and inner < outer / 5, (inner, outer)
+
+
+def test_inpaint_upper_body_keeps_the_pelvis_scale(gen, source):
+    motion, feats, src_ids, _ = source
+    out, _ = inpaint(gen, motion, "upper", seed=0)
+    assert out.meta["fixed"] == [src_ids[0].shape[1], 0, 0, 0, 0, 0]
+    assert out.meta["ids"][0] == src_ids[0][0].tolist()   # zeroing the upper body left scale 1
+
+
+def test_inpaint_lower_body_keeps_pelvis_and_torso_scales(gen, source):
+    motion, feats, src_ids, _ = source
+    out, err = inpaint(gen, motion, "lower", seed=0)
+    assert out.meta["fixed"] == [src_ids[0].shape[1], src_ids[1].shape[1], 0, 0, 0, 0]
+    # zeroing the legs leaves the pelvis and pelvis+torso encoders' inputs, so their ids
+    assert out.meta["ids"][0] == src_ids[0][0].tolist()
+    assert out.meta["ids"][1] == src_ids[1][0].tolist()
+    assert np.isfinite(err)
+
+
+def test_inpaint_bad_masks_and_rates(gen, source):
+    motion = source[0]
+    with pytest.raises(TaskError, match="keeps no token"):
+        inpaint(gen, motion, "prefix", keep=0.01)
+    with pytest.raises(TaskError, match="keeps every token"):
+        inpaint(gen, motion, "inbetween", keep=0.999)
+    with pytest.raises(TaskError, match="strictly between 0 and 1"):
+        inpaint(gen, motion, "suffix", keep=1.0)
+    with pytest.raises(TaskError, match="expected one of"):
+        inpaint(gen, motion, "middle")
+    with pytest.raises(TaskError, match="at 30 fps; the model expects 20 fps"):
+        inpaint(gen, walk_motion(61, fps=30.0), "prefix")
+
+
+def test_edit_needs_an_edit_bundle_and_keeps_the_length(gen, source):
+    with pytest.raises(TaskError, match="trained for task 't2m'"):
+        edit(gen, source[0], "raise the arms")
+    editor = tiny_generator("edit")
+    out = edit(editor, source[0], "raise the arms")
+    assert out.num_frames == len(source[1]) and out.meta["steps"] == 1
+    assert out.meta["source_ids"] == [i[0].tolist() for i in source[2]]
+    fast = walk_motion(91, fps=30.0)  # 3 s at 30 fps -> resampled to 61 frames at 20 fps
+    out30 = edit(editor, fast, "walk faster")
+    assert out30.fps == 20.0 and out30.num_frames == 60
+    assert out30.meta["resampled_from_fps"] == 30.0
+    with pytest.raises(TaskError, match="is empty"):
+        edit(editor, source[0], "")

@@ -1,0 +1,178 @@
+"""tools/make_caption_corpus.py: window files, captions that match their window, paraphrases
+that keep the facts, determinism, resume and the train / held-out seed split."""
+
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[2] / "tools"))
+
+import make_caption_corpus as C  # noqa: E402
+
+from msq.motion import Motion  # noqa: E402
+
+CFG = C.CorpusConfig()
+SEEDS = range(0, 12)
+
+
+@pytest.fixture(scope="module")
+def windows() -> list[Motion]:
+    return [w for s in SEEDS for w in C.seed_windows(s, CFG)]
+
+
+def _run(out: Path, seeds: str, *extra: str) -> None:
+    assert C.main(["--out", str(out), "--seeds", seeds, "--quiet", *extra]) == 0
+
+
+def test_files_keys_shapes_and_lengths(tmp_path):
+    _run(tmp_path, "0:3")
+    files = sorted(tmp_path.glob("seed_*.npz"))
+    assert len(files) == 9  # three windows for each of three seeds
+    for p in files:
+        with np.load(p, allow_pickle=False) as d:
+            assert set(d.files) == {"joints", "fps", "text", "meta"}
+            j = d["joints"]
+            assert j.dtype == np.float32 and j.shape[1:] == (22, 3)
+            assert float(d["fps"]) == 30.0
+            lines = str(d["text"]).split("\n")
+        n20 = Motion(j, 30.0).resample(20.0).num_frames
+        assert 40 <= n20 <= 196, (p.name, n20)
+        assert 2 <= len(lines) <= 3 and all(x.strip() for x in lines)
+        assert lines[0].startswith("a person ") and len(set(lines)) == len(lines)
+    summary = (tmp_path / "summary.json").read_text()
+    assert '"samples": 9' in summary and '"synthetic": 9' in summary
+
+
+def test_caption_first_line_is_describe_motion_of_the_window(windows):
+    """The canonical caption is `describe_motion` of the window's own frames and segments."""
+    from hsi.synth.language import describe_motion
+    from hsi.synth.segments import Segment
+
+    for w in windows:
+        segs = [Segment(a, s, e, tuple(h) if h else None, t) for a, s, e, t, h
+                in w.meta["segments"]]
+        assert segs[0].start == 0 and segs[-1].stop == w.num_frames
+        assert all(x.stop == y.start for x, y in zip(segs[:-1], segs[1:], strict=True))
+        assert w.text.split("\n")[0] == describe_motion(w, segs)
+
+
+def _pelvis(w: Motion) -> tuple[float, float]:
+    """(height range, horizontal path length) of the pelvis in the window."""
+    p = w.joints[:, 0].astype(np.float64)
+    return float(np.ptp(p[:, 2])), float(np.linalg.norm(np.diff(p[:, :2], axis=0), axis=1).sum())
+
+
+def test_captions_describe_what_the_window_shows(windows):
+    """Measured on the joints, not on the tool's own segments: a window whose pelvis drops
+    0.25 m or more sits or lies; one that travels over 1 m at a constant pelvis height walks
+    and neither sits nor lies."""
+    sat = walked = 0
+    for w in windows:
+        first = w.text.split("\n")[0]
+        drop, path = _pelvis(w)
+        if drop > 0.25:
+            assert "sit" in first or "lie" in first, (w.meta, first)
+            sat += 1
+        elif drop < 0.08 and path > 1.0:
+            assert "walks" in first and "sit" not in first and "lie" not in first, first
+            walked += 1
+    assert sat >= 3 and walked >= 3  # both kinds occur in these seeds
+
+
+def test_sit_window_names_the_chair_and_lie_window_the_bed(windows):
+    texts = [w.text.split("\n")[0] for w in windows]
+    for w, t in zip(windows, texts, strict=True):
+        actions = [s[0] for s in w.meta["segments"]]
+        if "sit" in actions:
+            assert "chair" in t
+        if "lie" in actions:
+            assert "bed" in t
+
+
+def test_paraphrases_keep_the_facts(windows):
+    from hsi.synth.language import NUMBERS
+
+    numbers = set(NUMBERS)
+    for w in windows:
+        canon, *paras = w.text.split("\n")
+        assert paras
+        for p in paras:
+            assert p != canon
+            for fact in ("chair", "bed", "floor"):
+                assert (fact in canon) == (fact in p), (canon, p)
+            assert ([x for x in canon.split() if x.strip(".,") in numbers]
+                    == [x for x in p.split() if x.strip(".,") in numbers]), (canon, p)
+            if "turns around" in canon:
+                assert any(x in p for x in ("turns around", "turns back", "turns round"))
+
+
+def test_reword_examples():
+    rng = np.random.default_rng(0)
+    out = {C.reword("slowly walks four steps forward and turns left", rng) for _ in range(30)}
+    assert len(out) > 5
+    assert all("four step" in o and "left" in o for o in out)
+    assert all(any(x in o for x in ("slow", "leisurely")) for o in out)
+    assert C.split_clauses("a person walks two steps forward and turns left, sits down on a "
+                           "chair and stands up.")[1] == [
+        "walks two steps forward and turns left", "sits down on a chair", "stands up"]
+
+
+def test_same_seed_same_bytes_and_resume(tmp_path):
+    a, b = tmp_path / "a", tmp_path / "b"
+    _run(a, "5:7")
+    _run(b, "5:7")
+    names = sorted(p.name for p in a.glob("*.npz"))
+    assert names == sorted(p.name for p in b.glob("*.npz")) and names
+    for n in names:
+        assert (a / n).read_bytes() == (b / n).read_bytes(), n
+    # resume: an existing seed is skipped (its marker file is left alone) ...
+    marker = a / "seed_000005_w0.npz"
+    Motion(np.zeros((3, 22, 3)), 30.0, "sentinel").save(marker)
+    sentinel = marker.read_bytes()
+    _run(a, "5:7")
+    assert marker.read_bytes() == sentinel
+    # ... and a removed seed is written again, identically
+    original = (b / "seed_000006_w0.npz").read_bytes()
+    for p in a.glob("seed_000006_*.npz"):
+        p.unlink()
+    _run(a, "5:8")
+    assert (a / "seed_000006_w0.npz").read_bytes() == original
+    assert (a / "seed_000007_w0.npz").is_file()
+
+
+def test_train_and_heldout_seeds_are_disjoint(tmp_path):
+    with pytest.raises(SystemExit):
+        C.main(["--out", str(tmp_path), "--seeds", "99999:100001", "--quiet"])
+    _run(tmp_path / "train", "0:2")
+    _run(tmp_path / "held", f"{C.HELDOUT_START}:{C.HELDOUT_START + 2}")
+    train = {Motion.load(p).meta["seed"] for p in (tmp_path / "train").glob("*.npz")}
+    held = {Motion.load(p).meta["seed"] for p in (tmp_path / "held").glob("*.npz")}
+    assert train == {0, 1} and held == {C.HELDOUT_START, C.HELDOUT_START + 1}
+    a = Motion.load(tmp_path / "train" / "seed_000000_w0.npz").joints
+    b = Motion.load(tmp_path / "held" / f"seed_{C.HELDOUT_START:06d}_w0.npz").joints
+    assert a.shape != b.shape or not np.allclose(a, b)
+
+
+def test_cmu_absent_is_skipped_with_reason(tmp_path):
+    n, reason = C.write_cmu(tmp_path, tmp_path / "no_such_cmu", CFG)
+    assert n == 0 and "absent" in reason and "no_such_cmu" in reason
+
+
+def test_cmu_windows(tmp_path, cmu_dir):
+    from msq.train.data import load_cmu
+
+    (take,) = load_cmu(cmu_dir, ["74_12"])
+    wins = C.cmu_windows(take, "74_12", C.load_take_captions(cmu_dir), CFG)
+    assert wins and all(w.fps == 30.0 for w in wins)
+    for w in wins:  # seated throughout: the caption sits and never walks
+        first = w.text.split("\n")[0]
+        assert "sits" in first and "walk" not in first, first
+        assert 2.0 <= w.duration <= min(CFG.max_s, take.duration) + 1e-6
+    (hops,) = load_cmu(cmu_dir, ["01_01"])
+    wins = C.cmu_windows(hops, "01_01", C.load_take_captions(cmu_dir), CFG)
+    assert any("hops" in w.text.split("\n")[0] for w in wins)
+    assert all("hops forward with both feet" in w.meta["take_captions"][0] for w in wins)

@@ -1,0 +1,481 @@
+"""Write a captioned motion corpus for the text-to-motion transformer: one Motion NPZ per window.
+
+    python tools/make_caption_corpus.py --out outputs/captions/train --seeds 0:1200 --cmu
+    python tools/make_caption_corpus.py --out outputs/captions/heldout --seeds 100000:100150
+
+Each seed builds one compound programme with `hsi.synth.sequence.MotionSequence` (walks at a
+slow, normal or fast pace, idles, sit down / stand up on a chair, lie down / get up on a bed)
+and cuts `windows_per_seed` windows of 2.0-9.7 s from it (random lengths and places, so some
+overlap). A window is captioned from itself: the synthesis phases are clipped to the window,
+mapped to the caption vocabulary (`SYNTH_TO_CAPTION`) and handed to
+`hsi.synth.language.describe_motion`, which measures steps, speed and direction on the window's
+own frames. Window edges only fall where the body is standing, walking or at rest seated or
+lying, never inside a sit-down or a stand-up, so a caption never names half a transition.
+`text` is the canonical caption then 1-2 paraphrases (`caption_paraphrase`), one per line.
+
+With `--cmu` the real training takes (msq.train.tokenizer's `cmu_train`) are cut into windows
+too and captioned by `describe_motion` on detected segments (`segment_motion`); their KIT
+caption, when the take has one, joins the text only if the window spans the annotated interval
+(otherwise it would describe frames the window lacks) and is kept in meta either way.
+
+Resumable: the windows of a seed are written last-first, so `seed_XXXXXX_w0.npz` existing means
+the seed is complete and is skipped. Every file is written atomically (`Motion.save`).
+`summary.json` (counts, caption vocabulary, lengths) is computed from the folder's files.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import re
+import sys
+import zlib
+from collections import Counter
+from dataclasses import asdict, dataclass
+from multiprocessing import Pool
+from pathlib import Path
+
+import numpy as np
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+
+from make_motion_corpus import _support, parse_seeds  # noqa: E402
+
+from hsi.synth.body import BodyShape  # noqa: E402
+from hsi.synth.language import describe_motion  # noqa: E402
+from hsi.synth.segments import Segment, trunk_tilt  # noqa: E402
+from hsi.synth.sequence import MotionSequence  # noqa: E402
+from msq.atomic import write_text_atomic  # noqa: E402
+from msq.config import SHARED_DATA  # noqa: E402
+from msq.motion import Motion  # noqa: E402
+
+HELDOUT_START = 100000  # seeds from here up are held out; a training range must stay below
+CMU_TRAIN = ("01_01", "131_01", "140_09", "74_12")  # as msq.train.tokenizer's cmu_train
+# synthesis phase -> caption segment ("turn" is a step-turn on the spot; "stand up" and "get up"
+# become the stand that describe_motion words from the state before it)
+SYNTH_TO_CAPTION = {"walk": "walk", "turn": "stand", "stand": "stand", "sit": "sit",
+                    "stand up": "stand", "lie": "lie", "get up": "stand"}
+EDGE_OK = ("walk", "turn", "stand")  # phases a window may start or end in (plus sit/lie holds)
+
+
+@dataclass(frozen=True)
+class CorpusConfig:
+    """Window and programme settings (module docstring)."""
+
+    fps: float = 30.0
+    windows_per_seed: int = 3
+    min_s: float = 2.0          # 40 frames at 20 fps
+    max_s: float = 9.7          # 195 frames at 20 fps (the transformer's limit is 196)
+    min_walk_s: float = 0.5     # a walk fragment shorter than this at a window edge is standing
+    sit_hold_band: float = 0.02  # m above the lowest pelvis: a seated body at rest
+    lie_hold_deg: float = 10.0  # degrees below the flattest trunk: a lying body at rest
+    max_paraphrases: int = 2
+    cmu_window_every_s: float = 4.0  # one CMU window per this many seconds of take
+    tries: int = 200
+
+
+# -- paraphrases: the same facts in other words ---------------------------------------------------
+SUBJECTS = ("a person", "someone", "the person", "a human")
+PACE = {"slowly": ("slowly", "at a slow pace", "leisurely"),
+        "quickly": ("quickly", "briskly", "at a fast pace")}
+DIRECTION = {"forward": ("forward", "ahead", "forwards"), "backward": ("backward", "backwards"),
+             "to the left": ("to the left", "leftward"), "to the right": ("to the right",
+                                                                          "rightward")}
+TURN = {"left": ("turns left", "turns to the left"), "right": ("turns right",
+                                                               "turns to the right"),
+        "around": ("turns around", "turns back", "turns round")}
+_WALK = re.compile(r"(?:(slowly|quickly) )?(walks|runs)(?: (\w+) steps?)?"
+                   r"(?: (forward|backward|to the left|to the right))?(?: and turns (\w+))?")
+_FIXED = [  # (pattern, alternatives); \1.. are the pattern's groups
+    (r"hops one time(?: and turns (\w+))?", ("hops once{t}", "jumps once{t}", "does one hop{t}")),
+    (r"hops (\w+) times(?: and turns (\w+))?", ("hops {0} times{t}", "jumps {0} times{t}",
+                                                 "does {0} hops{t}")),
+    (r"sits down( on an? \w+)?( slowly| quickly)?",
+     ("sits down{0}{1}", "takes a seat{0}{1}", "sits{0}{1}", "goes to sit down{0}{1}")),
+    (r"sits on (an? \w+)", ("sits on {0}", "is seated on {0}", "is sitting on {0}")),
+    (r"stands up( slowly| quickly)?", ("stands up{0}", "gets up{0}", "rises to their feet{0}",
+                                      "gets to their feet{0}")),
+    (r"lies down on (\w+ \w+)", ("lies down on {0}", "lays down on {0}", "reclines on {0}",
+                                  "lies down flat on {0}")),
+    (r"lies on (\w+ \w+)", ("lies on {0}", "is lying on {0}", "rests lying on {0}")),
+    (r"gets up", ("gets up", "gets back up", "rises", "gets up again")),
+    (r"stands still", ("stands still", "stands in place", "remains standing",
+                       "stays standing still")),
+    (r"sits up", ("sits up", "sits upright")),
+    (r"crouches down", ("crouches down", "squats down")),
+    (r"sits on the floor", ("sits on the floor", "is seated on the floor")),
+    (r"moves", ("moves", "moves around")),
+]
+_PACE_WORD = {" slowly": (" slowly", " carefully and slowly"), " quickly": (" quickly",
+                                                                           " rapidly")}
+
+
+def _pick(options: tuple[str, ...], rng: np.random.Generator) -> str:
+    return options[int(rng.integers(len(options)))]
+
+
+def split_clauses(caption: str) -> tuple[str, list[str]]:
+    """("a person", clauses) of a `describe_motion` caption ("a person A, B and C.")."""
+    body = caption.strip().rstrip(".")
+    subject = "a person"
+    if body.startswith(subject + " "):
+        body = body[len(subject) + 1:]
+    parts = body.split(", ")
+    parts = parts[:-1] + parts[-1].split(" and ")
+    clauses: list[str] = []
+    for p in parts:  # "and turns left" belongs to the walk before it
+        if p.startswith("turns ") and clauses:
+            clauses[-1] += " and " + p
+        else:
+            clauses.append(p)
+    return subject, clauses
+
+
+def _reword_walk(m: re.Match, rng: np.random.Generator) -> str:
+    pace, verb, steps, direction, turn = m.groups()
+    where = f" {_pick(DIRECTION[direction], rng)}" if direction else ""
+    how = f" {_pick(PACE[pace], rng)}" if pace else ""
+    if steps and verb == "walks":
+        s = f"{steps} step{'s' if steps != 'one' else ''}"
+        core = _pick((f"walks {s}{where}", f"takes {s}{where}", f"walks{where} for {s}"), rng)
+    else:
+        core = _pick((f"{verb}{where}", f"{verb}{where}") if verb == "runs" else
+                     (f"walks{where}", f"moves{where} on foot"), rng)
+        if steps:
+            core += f" for {steps} step{'s' if steps != 'one' else ''}"
+    core += how
+    if turn:
+        core += f" and {_pick(TURN.get(turn, (f'turns {turn}',)), rng)}"
+    return core
+
+
+def reword(clause: str, rng: np.random.Generator) -> str:
+    """One clause in other words with the same facts; unknown clauses stay as they are."""
+    m = _WALK.fullmatch(clause)
+    if m:
+        return _reword_walk(m, rng)
+    for pattern, options in _FIXED:
+        m = re.fullmatch(pattern, clause)
+        if m:
+            groups = [g or "" for g in m.groups()]
+            groups = [_pick(_PACE_WORD[g], rng) if g in _PACE_WORD else g for g in groups]
+            turn = f" and {_pick(TURN[groups[-1]], rng)}" if pattern.startswith("hops") \
+                and groups and groups[-1] in TURN else ""
+            return _pick(options, rng).format(*groups, t=turn)
+    return clause
+
+
+def join_clauses(clauses: list[str], rng: np.random.Generator) -> str:
+    if len(clauses) == 1:
+        return clauses[0]
+    style = int(rng.integers(4))
+    if style == 0:
+        return ", ".join(clauses[:-1]) + " and " + clauses[-1]
+    if style == 1:
+        return ", then ".join(clauses)
+    if style == 2:
+        return "first " + ", then ".join(clauses[:-1]) + " and finally " + clauses[-1]
+    return ", ".join(clauses[:-1]) + ", and then " + clauses[-1]
+
+
+def paraphrases(caption: str, rng: np.random.Generator, count: int) -> list[str]:
+    """Up to `count` distinct rewordings of `caption` that differ from it (seeded)."""
+    _, clauses = split_clauses(caption)
+    out: list[str] = []
+    for _ in range(8 * count):
+        if len(out) == count:
+            break
+        text = f"{_pick(SUBJECTS, rng)} {join_clauses([reword(c, rng) for c in clauses], rng)}."
+        if text != caption and text not in out:
+            out.append(text)
+    return out
+
+
+def walk_speed(rng: np.random.Generator) -> float | None:
+    """A pace for one walk: slow, the style's own (None), or fast."""
+    pace = rng.choice(["slow", "normal", "fast"], p=[0.25, 0.5, 0.25])
+    return (float(rng.uniform(0.38, 0.55)) if pace == "slow" else
+            float(rng.uniform(1.8, 2.1)) if pace == "fast" else None)
+
+
+def synth_programme(seed: int, fps: float = 30.0) -> Motion:
+    """One seeded compound motion of 2-4 phases (module docstring); a planner refusal for the
+    seed drops the phase that failed and keeps what was built before it."""
+    rng = np.random.default_rng(seed)
+    shape = BodyShape.sample(rng)
+    seq = MotionSequence(shape, rng, start_yaw=float(rng.uniform(-math.pi, math.pi)), fps=fps)
+    for _ in range(int(rng.integers(2, 5))):
+        here = seq.last.ankles[0].mean(0)[:2]
+        kind = str(rng.choice(["walk", "sit", "lie", "hold"], p=[.45, .3, .13, .12]))
+        speed = walk_speed(rng)
+        saved = (list(seq.parts), list(seq.segments), seq.state, seq.plan)
+        try:
+            if kind == "walk":
+                ang = rng.uniform(-math.pi, math.pi)
+                # a fast walk only reaches its pace on a long path (walk.effective_speed)
+                dist = rng.uniform(1.0, 4.0) if speed is None or speed < 1 else rng.uniform(5, 9)
+                seq.walk_to(here + dist * np.array([math.cos(ang), math.sin(ang)]), speed)
+            elif kind == "hold":
+                seq.hold(float(rng.uniform(0.8, 2.5)))
+            else:
+                sup = _support(rng, here, kind)
+                seq.walk_to_support(sup, action=kind, speed=speed)
+                if kind == "sit":
+                    seq.sit_down(sup, hold_s=float(rng.uniform(0.5, 3.0))).stand_up()
+                else:
+                    seq.lie_down(sup, hold_s=float(rng.uniform(0.5, 2.5))).get_up()
+        except Exception:  # noqa: BLE001 (planner refusal: roll the phase back, go on)
+            seq.parts, seq.segments, seq.state, seq.plan = saved
+    if not seq.segments:
+        seq.hold(float(rng.uniform(2.0, 4.0)))
+    m = seq.motion()
+    return m.copy(meta=dict(m.meta, seed=int(seed)))
+
+
+def phase_spans(meta_segments: list[dict], num_frames: int) -> list[tuple[str, int, int, str]]:
+    """(action, start, stop, target) per phase with `stop` the next phase's start (the
+    sequence's segments share their join frame), covering `[0, num_frames)`."""
+    out = []
+    for k, s in enumerate(meta_segments):
+        start = 0 if k == 0 else int(s["start"])
+        stop = int(meta_segments[k + 1]["start"]) if k + 1 < len(meta_segments) else num_frames
+        out.append((str(s["action"]), start, stop, str(s.get("target") or "")))
+    return out
+
+
+def rest_frames(joints: np.ndarray, action: str, start: int, stop: int,
+                cfg: CorpusConfig) -> tuple[int, int]:
+    """`[a, b)` of a sit or lie phase where the body is at rest (segments.py's hold rule)."""
+    if action == "sit":
+        z = joints[start:stop, 0, 2]
+        rest = np.flatnonzero(z <= z.min() + cfg.sit_hold_band)
+    else:
+        tilt = trunk_tilt(joints[start:stop])
+        rest = np.flatnonzero(tilt >= tilt.max() - cfg.lie_hold_deg)
+    return start + int(rest[0]), start + int(rest[-1]) + 1
+
+
+def edge_mask(motion: Motion, cfg: CorpusConfig) -> np.ndarray:
+    """`(T,)` bool: frames a window may begin or end at (module docstring)."""
+    ok = np.zeros(motion.num_frames, bool)
+    for action, a, b, _ in phase_spans(motion.meta["segments"], motion.num_frames):
+        if action in EDGE_OK:
+            ok[a:b] = True
+        elif action in ("sit", "lie"):
+            r0, r1 = rest_frames(motion.joints, action, a, b, cfg)
+            ok[r0:r1] = True
+    return ok
+
+
+def window_segments(motion: Motion, start: int, stop: int, cfg: CorpusConfig) -> list[Segment]:
+    """The synthesis phases clipped to `[start, stop)`, in window frames and caption actions;
+    neighbours of one action merge, walk fragments under `min_walk_s` become stands."""
+    segs: list[Segment] = []
+    for action, a, b, target in phase_spans(motion.meta["segments"], motion.num_frames):
+        lo, hi = max(a, start), min(b, stop)
+        if hi <= lo:
+            continue
+        kind = SYNTH_TO_CAPTION.get(action, "stand")
+        if kind == "walk" and hi - lo < cfg.min_walk_s * motion.fps:
+            kind = "stand"
+        hold = None
+        if kind in ("sit", "lie"):
+            r0, r1 = rest_frames(motion.joints, action, a, b, cfg)
+            hold = (max(r0, lo) - start, max(min(r1, hi), max(r0, lo) + 1) - start)
+        seg = Segment(kind, lo - start, hi - start, hold, target or None)
+        if segs and segs[-1].action == kind == "stand":
+            segs[-1] = Segment("stand", segs[-1].start, seg.stop)
+        else:
+            segs.append(seg)
+    return segs
+
+
+def pick_windows(motion: Motion, rng: np.random.Generator, cfg: CorpusConfig,
+                 ) -> list[tuple[int, int]]:
+    """Up to `windows_per_seed` distinct `[start, stop)` windows with both edges allowed."""
+    ok = edge_mask(motion, cfg)
+    n = motion.num_frames
+    lo_n, hi_n = round(cfg.min_s * motion.fps) + 1, round(cfg.max_s * motion.fps) + 1
+    out: list[tuple[int, int]] = []
+    for _ in range(cfg.tries):
+        if len(out) == cfg.windows_per_seed or n < lo_n:
+            break
+        length = int(rng.integers(lo_n, min(hi_n, n) + 1))
+        start = int(rng.integers(0, n - length + 1))
+        if ok[start] and ok[start + length - 1] and (start, start + length) not in out:
+            out.append((start, start + length))
+    return out
+
+
+def caption_text(canonical: str, rng: np.random.Generator, cfg: CorpusConfig,
+                 extra: tuple[str, ...] = ()) -> str:
+    """Canonical caption, then up to `max_paraphrases` distinct paraphrases, then `extra`."""
+    lines = [canonical, *paraphrases(canonical, rng, int(rng.integers(1, cfg.max_paraphrases + 1)))]
+    return "\n".join([*lines, *(e for e in extra if e not in lines)])
+
+
+def seed_windows(seed: int, cfg: CorpusConfig) -> list[Motion]:
+    """The captioned windows of one seed (module docstring); deterministic in `seed`."""
+    full = synth_programme(seed, cfg.fps)
+    rng = np.random.default_rng([seed, 1])  # its own stream: the programme's draws stay put
+    out = []
+    for k, (a, b) in enumerate(pick_windows(full, rng, cfg)):
+        win = full.slice(a, b)
+        segs = window_segments(full, a, b, cfg)
+        canonical = describe_motion(win, segs)
+        meta = {"generator": "tools/make_caption_corpus.py", "seed": int(seed), "window": k,
+                "start": a, "stop": b, "source_frames": full.num_frames,
+                "segments": [[s.action, s.start, s.stop, s.target, s.hold and list(s.hold)]
+                             for s in segs],
+                "stature": full.meta.get("stature")}
+        out.append(win.copy(text=caption_text(canonical, rng, cfg), meta=meta))
+    return out
+
+
+def write_seed(args: tuple[int, str, CorpusConfig]) -> tuple[int, int]:
+    """(windows written, windows skipped) for one seed; w0 is written last (resume marker)."""
+    seed, out, cfg = args
+    folder = Path(out)
+    if (folder / f"seed_{seed:06d}_w0.npz").exists():
+        return 0, 1
+    wins = seed_windows(seed, cfg)
+    for k in reversed(range(len(wins))):
+        wins[k].save(folder / f"seed_{seed:06d}_w{k}.npz")
+    return len(wins), 0
+
+
+# -- real CMU takes -------------------------------------------------------------------------------
+def load_take_captions(cmu: Path) -> dict:
+    path = cmu / "captions.json"
+    return json.loads(path.read_text()) if path.is_file() else {}
+
+
+def cmu_windows(take: Motion, name: str, captions: dict, cfg: CorpusConfig) -> list[Motion]:
+    """Windows of one real take (resampled to `cfg.fps`), captioned from detected segments."""
+    take = take.resample(cfg.fps)
+    rng = np.random.default_rng([zlib.crc32(name.encode()), 2])
+    n, fps = take.num_frames, take.fps
+    count = max(1, math.ceil(take.duration / cfg.cmu_window_every_s))
+    hi_n = min(round(cfg.max_s * fps) + 1, n)
+    lo_n = min(round(cfg.min_s * fps) + 1, hi_n)
+    notes = captions.get(name, {}).get("annotations", [])
+    out = []
+    for k in range(count):
+        length = int(rng.integers(lo_n, hi_n + 1))
+        a = int(rng.integers(0, n - length + 1))
+        win = take.slice(a, a + length)
+        t0, t1 = a / fps, (a + length - 1) / fps
+        spans = [x["text"] for x in notes if x["start_s"] >= t0 - 0.5 and x["end_s"] <= t1 + 0.5]
+        text = caption_text(describe_motion(win), rng, cfg, tuple(spans))
+        meta = {"generator": "tools/make_caption_corpus.py", "cmu_take": name, "window": k,
+                "start": a, "stop": a + length, "take_captions": [x["text"] for x in notes],
+                "source": "CMU Graphics Lab Motion Capture Database (mocap.cs.cmu.edu)"}
+        out.append(win.copy(text=text, meta=meta))
+    return out
+
+
+def write_cmu(folder: Path, cmu: Path, cfg: CorpusConfig) -> tuple[int, str]:
+    """(windows written, skip reason or "") for the CMU training takes."""
+    if not cmu.is_dir():
+        return 0, f"{cmu} is absent (real CMU takes live in ../shared/data/cmu): skipped"
+    from msq.train.data import load_cmu
+
+    captions, written = load_take_captions(cmu), 0
+    for name, take in zip(CMU_TRAIN, load_cmu(cmu, CMU_TRAIN), strict=True):
+        if (folder / f"cmu_{name}_w0.npz").exists():
+            continue
+        wins = cmu_windows(take, name, captions, cfg)
+        for k in reversed(range(len(wins))):
+            wins[k].save(folder / f"cmu_{name}_w{k}.npz")
+        written += len(wins)
+    return written, ""
+
+
+# -- summary --------------------------------------------------------------------------------------
+def summarize(folder: Path, cfg: CorpusConfig, seeds: range, extra: dict) -> dict:
+    """Counts, caption vocabulary and 20 fps length histogram over every window file."""
+    lengths, words, canon, lines = [], Counter(), Counter(), 0
+    n_synth = n_cmu = 0
+    unreadable = []
+    for path in sorted(folder.glob("*.npz")):
+        try:
+            with np.load(path, allow_pickle=False) as d:
+                frames, fps, text = int(d["joints"].shape[0]), float(d["fps"]), str(d["text"])
+        except (OSError, ValueError, KeyError) as err:  # reported, not fatal: a summary
+            unreadable.append(f"{path.name}: {err}"[:200])
+            continue
+        n_cmu += path.name.startswith("cmu_")
+        n_synth += path.name.startswith("seed_")
+        lengths.append(int(math.floor((frames - 1) / fps * 20 + 1e-6)) + 1)
+        caps = text.split("\n")
+        canon[caps[0]] += 1
+        lines += len(caps)
+        for c in caps:
+            words.update(c.lower().replace(",", " ").replace(".", " ").split())
+    edges = list(range(40, 200, 20)) + [200]
+    hist, _ = np.histogram(lengths, bins=edges)
+    n = max(len(lengths), 1)
+    return {"folder": str(folder), "seeds": [seeds.start, seeds.stop], "samples": len(lengths),
+            "synthetic": n_synth, "cmu": n_cmu, "caption_lines": lines,
+            "unique_canonical_captions": len(canon),
+            "canonical_diversity": round(len(canon) / n, 4), "vocabulary_size": len(words),
+            "frames_20fps": {"min": min(lengths, default=0), "max": max(lengths, default=0),
+                             "bin_edges": edges, "counts": hist.tolist()},
+            "unreadable": unreadable, "config": asdict(cfg), **extra}
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("--out", required=True, help="folder for the window NPZ files")
+    ap.add_argument("--seeds", default="0:1200", help="seed range A:B (B exclusive)")
+    ap.add_argument("--workers", type=int, default=1)
+    ap.add_argument("--windows", type=int, default=CorpusConfig.windows_per_seed,
+                    help="windows per seed")
+    ap.add_argument("--cmu", action="store_true", help="also cut windows of the real CMU takes")
+    ap.add_argument("--cmu-dir", default=str(SHARED_DATA / "cmu"))
+    ap.add_argument("--quiet", action="store_true", help="no progress bar")
+    args = ap.parse_args(argv)
+    seeds = parse_seeds(args.seeds)
+    if seeds.start < HELDOUT_START < seeds.stop:
+        ap.error(f"--seeds {args.seeds} straddles the held-out start {HELDOUT_START}: "
+                 f"train seeds must be < {HELDOUT_START}, held-out seeds >= it")
+    if args.workers < 1 or args.windows < 1:
+        ap.error(f"--workers and --windows must be >= 1, got {args.workers}, {args.windows}")
+    cfg = CorpusConfig(windows_per_seed=args.windows)
+    folder = Path(args.out)
+    folder.mkdir(parents=True, exist_ok=True)
+    from tqdm import tqdm
+
+    jobs = [(s, str(folder), cfg) for s in seeds]
+    written = skipped = 0
+    bar = tqdm(total=len(jobs), unit="seed", disable=args.quiet, dynamic_ncols=True)
+    if args.workers == 1:
+        results = map(write_seed, jobs)
+    else:
+        pool = Pool(args.workers)
+        results = pool.imap(write_seed, jobs, chunksize=4)
+    for w, s in results:
+        written, skipped = written + w, skipped + s
+        bar.update()
+    bar.close()
+    if args.workers > 1:
+        pool.close()
+        pool.join()
+    extra = {"written_now": written, "seeds_skipped_existing": skipped}
+    if args.cmu:
+        n_cmu, reason = write_cmu(folder, Path(args.cmu_dir), cfg)
+        extra.update(cmu_written_now=n_cmu, cmu_skipped=reason)
+        if reason:
+            print(reason)
+    summary = summarize(folder, cfg, seeds, extra)
+    write_text_atomic(folder / "summary.json", json.dumps(summary, indent=1) + "\n")
+    print(f"{folder}: {summary['samples']} windows ({written} new), "
+          f"{summary['unique_canonical_captions']} unique canonical captions, "
+          f"vocabulary {summary['vocabulary_size']}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
