@@ -16,3 +16,18 @@ asf: null                # the ASF skeleton when take is an .amc file
 fps: null                # override the take's frame rate (header rates can be wrong)
 out: outputs/demo
 plot_frames: 6
+# 3. motion tasks (hsi/demo_tasks.py) with the generator bundle at tasks_checkpoint: text-to-motion,
+#    pelvis trajectory control along the planner's path in the room (scored and rendered there),
+#    inpainting of the scene motion; skipped with a note when the bundle is absent.
+tasks_checkpoint: checkpoints/msq-t2m   # msq.transformer_io bundle (relative to the repo root)
+tasks:
+  text: a person walks forward and sits down on a chair   # text-to-motion sentence
+  control_text: a person walks   # text condition of trajectory control
+  speed: 1.1                 # m/s along the planned path
+  pelvis_height: 0.9         # m above the floor
+  control_goal: null         # [x, y] end of the path; null = in front of the target seat
+  inpaint_modes: [inbetween, upper]
+  steps: 5                   # sampling steps of every task
+  seed: 0
+  video_size: 256            # skeleton videos (px; side-by-side ones are twice as wide)
+  points: 8192               # scene points for scoring the control motion

@@ -2,7 +2,8 @@
 
 Two parts: the scene pipeline (room -> synthesised motion -> instruction -> scores -> video,
 contact sheet and exports), which needs nothing outside the repository, and the mocap pipeline
-on a real CMU take (import, both representations and back, BVH round trip)."""
+on a real CMU take (import, both representations and back, BVH round trip); then the motion
+tasks of a trained generator bundle (hsi/demo_tasks.py; skipped with a note without one)."""
 
 from __future__ import annotations
 
@@ -12,6 +13,7 @@ from pathlib import Path
 
 import numpy as np
 
+from hsi.demo_tasks import TasksDemoConfig, markdown_rows, run_tasks_demo
 from msq.atomic import write_text_atomic
 from msq.config import SHARED_DATA, compose
 from msq.io import load_bvh, read_motion, save_bvh
@@ -34,6 +36,8 @@ class DemoConfig:
     fps: float | None = None
     out: str = "outputs/demo"
     plot_frames: int = 6
+    tasks_checkpoint: str | None = "checkpoints/msq-t2m"
+    tasks: TasksDemoConfig = field(default_factory=TasksDemoConfig)
 
 
 def _default_take() -> Path:
@@ -105,8 +109,20 @@ def run_demo(cfg: DemoConfig) -> dict:
             skipped = str(err)
     summary = {"scene": run_scene_demo(cfg, out)}
     summary["mocap"] = run_mocap_demo(cfg, take, out) if take else {"skipped": skipped}
+    summary["tasks"] = run_motion_tasks(cfg, out)
     _write_summary(out, summary)
     return summary
+
+
+def run_motion_tasks(cfg: DemoConfig, out: Path) -> dict:
+    """The motion-tasks stage (hsi/demo_tasks.py) on the scene stage's room and motion."""
+    from scenes.loaders import load_scene
+
+    return run_tasks_demo(cfg.tasks_checkpoint, cfg.tasks, room=load_scene(cfg.room),
+                          start_xy=cfg.start, target=cfg.target,
+                          scene_npz=out / "scene_motion.npz", out=out,
+                          render={"width": cfg.width, "height": cfg.height,
+                                  "camera": cfg.camera})
 
 
 def _write_summary(out: Path, summary: dict) -> None:
@@ -177,7 +193,7 @@ def _markdown(summary: dict) -> str:
     s = summary["mocap"]
     if "skipped" in s:
         rows.append(("mocap", f"skipped: {s['skipped']}"))
-        return _table(rows)
+        return _table(rows + markdown_rows(summary["tasks"]))
     rows += [
         ("mocap take", s["take"]),
         ("frames @ fps", f"{s['frames']} @ {s['fps']:g} ({s['duration_s']} s)"),
@@ -191,7 +207,7 @@ def _markdown(summary: dict) -> str:
         ("BVH export -> import", f"mean {s['bvh_roundtrip']['mean_mm']:.3f} mm, "
                                  f"max {s['bvh_roundtrip']['max_mm']:.3f} mm"),
     ]
-    return _table(rows)
+    return _table(rows + markdown_rows(summary["tasks"]))
 
 
 def _table(rows: list[tuple[str, str]]) -> str:

@@ -27,6 +27,7 @@ class ReconstructConfig:
     out: str | None = None       # reconstruction Motion NPZ; default <input stem>_recon.npz
     fps: float | None = None     # the input's true frame rate when its header is wrong
     scales: list[int] | None = None  # 0-based subset to decode (None = all)
+    render: str | None = None    # side-by-side MP4: original (left), reconstruction (right)
 
 
 def reconstruct_motion(model, motion, scales: list[int] | None = None):
@@ -57,12 +58,19 @@ def reconstruct(overrides: list[str]) -> None:
     inp = Path(cfg.input)
     fps = cfg.fps if cfg.fps else D.CMU_TRUE_FPS.get(inp.stem) if inp.suffix == ".bvh" else None
     motion = read_motion(inp, fps=fps)
-    rec, _, figs = reconstruct_motion(model, motion, cfg.scales)
     out = Path(cfg.out) if cfg.out else inp.with_name(inp.stem + "_recon.npz")
+    rec, ref, figs = reconstruct_motion(model, motion, cfg.scales)
     rec.save(out)
     print(f"{inp}: {figs['frames']} frames at {model.fps:g} fps, tokens per scale "
           f"{figs['tokens']}; MPJPE {figs['mpjpe_mm']:.1f} mm global, "
           f"{figs['mpjpe_root_mm']:.1f} mm root-aligned -> {out}")
+    if cfg.render:
+        from msq.render_compare import render_compare
+
+        sub = "" if cfg.scales is None else f", scales {[s + 1 for s in cfg.scales]}"
+        render_compare(ref.joints, rec.joints, cfg.render, fps=model.fps,
+                       title=f"{inp.name}{sub}")
+        print(f"side-by-side video ({figs['frames']} frames) -> {cfg.render}")
 
 
 def _parse(overrides: list[str]) -> ReconstructConfig:
@@ -72,10 +80,14 @@ def _parse(overrides: list[str]) -> ReconstructConfig:
         k, sep, v = o.partition("=")
         if not sep or not hasattr(cfg, k):
             raise ValueError(f"reconstruct: unknown argument {o!r}; expected checkpoint=DIR "
-                             "input=FILE [out=FILE.npz] [fps=F] [scales=[0,1]]")
+                             "input=FILE [out=FILE.npz] [fps=F] [scales=[0,1]] "
+                             "[render=SIDE.mp4]")
         setattr(cfg, k, json.loads(v) if k == "scales" else float(v) if k == "fps" else v)
     if "???" in (cfg.checkpoint, cfg.input):
         raise ValueError("reconstruct needs checkpoint=DIR and input=FILE.bvh|.npz")
+    if cfg.render and Path(cfg.render).suffix.lower() != ".mp4":
+        # checked before anything is loaded or written, so a bad name leaves nothing behind
+        raise ValueError(f"reconstruct: render={cfg.render!r}: expected an .mp4 file name")
     return cfg
 
 
