@@ -85,8 +85,15 @@ COMMANDS = {
                                  "[task=t2m|edit] (configs/train/transformer.yaml)",
                                  lambda o: __import__("msq.train.transformer",
                                                       fromlist=["main"]).main(o)),
+    "evaluate-tasks": Command("the motion-task table (t2m, control, inpainting, editing): "
+                              "[checkpoint=DIR edit_checkpoint=DIR|null limit=N out=STEM "
+                              "force=true] (configs/eval/tasks.yaml)",
+                              lambda o: __import__("msq.eval.tasks", fromlist=["main"]).main(o)),
+    "train-evaluator": Command("train the text-motion evaluator: data=DIR heldout=DIR out=DIR "
+                               "(configs/eval/evaluator.yaml)",
+                               lambda o: __import__("msq.eval.train", fromlist=["main"]).main(o)),
     "reconstruct": Command("tokenize and decode a motion: checkpoint=DIR input=FILE.bvh|.npz "
-                           "[out=FILE.npz] [fps=F]; prints MPJPE",
+                           "[out=FILE.npz] [fps=F] [render=SIDE.mp4]; prints MPJPE",
                            lambda o: __import__("msq.train.evaluate",
                                                 fromlist=["reconstruct"]).reconstruct(o)),
 }

@@ -1,0 +1,418 @@
+"""The motion-task table (issue 7 section 4): text-to-motion, trajectory control, inpainting and
+editing of a trained bundle, scored with the evaluator (`msq.eval.Evaluator`) against held-out
+data, written as OUT.json (every figure) and OUT.md (one table per task), `msq evaluate-tasks`.
+
+    cfg = tasks_config(["checkpoint=checkpoints/msq-t2m", "limit=64"])
+    result = run(cfg)               # {"sections": {...}, "machine": ..., ...}; files written
+
+Protocol (HumanML3D's where it has one; the table's header repeats what is reduced):
+- Held-out windows are resampled to 20 fps and encoded as h3d263; a window's first caption is
+  its text. t2m generates at the ground-truth length. "Real" FID is the first half of the
+  held-out set against the second (the finite-sample floor); MPJPE of generated to ground truth
+  (canonical frames, mm) is a reference figure only: t2m is not reconstruction.
+- Control: the window's own pelvis trajectory (its frame, z-up, 20 fps) and caption.
+- Inpainting: each mode with the window's caption; error on the kept part as the task reports it.
+- Editing: MotionFix retrieval (batches of 32) of edited vs target and vs source motions, and
+  of the source itself as the prediction (the "no edit" baseline).
+- Figures are mean +- 95% half-width over `runs` generation repeats, or over the `repeats`
+  R-precision shuffles where a row has one run (the Real row, `task_runs=1`).
+"""
+
+from __future__ import annotations
+
+import json
+import shlex
+import sys
+import time
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from msq.atomic import write_text_atomic
+from msq.config import ConfigError, compose
+from msq.eval import metrics as M
+from msq.eval.heldout import HeldOut, load_heldout, load_triplets, subset
+
+SECTIONS = ("t2m", "control", "inpaint", "edit")
+INPAINT_MODES = ("prefix", "suffix", "inbetween", "upper", "lower")
+
+
+@dataclass
+class TasksEvalConfig:
+    checkpoint: str = "checkpoints/msq-t2m"
+    edit_checkpoint: str | None = "checkpoints/msq-edit"
+    evaluator: str = "checkpoints/msq-eval"
+    heldout: str = "outputs/captions/heldout"
+    edits_heldout: str = "outputs/edits/heldout"
+    sections: list[str] = field(default_factory=lambda: list(SECTIONS))
+    limit: int | None = None
+    task_limit: int | None = None
+    edit_limit: int | None = None
+    repeats: int = 20
+    runs: int = 2
+    task_runs: int = 1
+    mm_texts: int = 20
+    mm_gens: int = 6
+    batch: int = 32
+    steps: int = 5
+    cfg_scale: float = 4.0
+    temperature: float = 1.0
+    edit_steps: int = 1
+    edit_cfg: float = 1.0
+    seed: int = 0
+    out: str = "outputs/eval/motion_tasks"
+    force: bool = False
+    threads: int = 1
+    progress: bool = True
+
+
+def tasks_config(overrides: list[str]) -> TasksEvalConfig:
+    return compose("eval/tasks", overrides, TasksEvalConfig)
+
+
+def check_config(cfg: TasksEvalConfig) -> None:
+    """Every path and count is checked before any work, so a bad run fails in a second."""
+    bad = [s for s in cfg.sections if s not in SECTIONS]
+    if bad or not cfg.sections:
+        raise ConfigError(f"sections={cfg.sections}: expected a non-empty subset of "
+                          f"{list(SECTIONS)}")
+    need = [("checkpoint", cfg.checkpoint, "config.json", "a generator bundle"),
+            ("evaluator", cfg.evaluator, "config.json", "an evaluator (python -m msq.eval.train)"),
+            ("heldout", cfg.heldout, None, "a folder of captioned Motion NPZ")]
+    if "edit" in cfg.sections and cfg.edit_checkpoint is not None:
+        need += [("edit_checkpoint", cfg.edit_checkpoint, "config.json",
+                  "an edit bundle (or edit_checkpoint=null to skip editing)"),
+                 ("edits_heldout", cfg.edits_heldout, None, "a folder of edit-triplet NPZ")]
+    for key, path, inner, what in need:
+        p = Path(path)
+        if not p.is_dir() or (inner and not (p / inner).is_file()):
+            raise ConfigError(f"{key}={path}: not found; expected {what}"
+                              + (f" (a folder with {inner})" if inner else ""))
+    for key in ("repeats", "runs", "task_runs", "batch", "steps", "edit_steps"):
+        if getattr(cfg, key) < 1:
+            raise ConfigError(f"{key}={getattr(cfg, key)}: expected at least 1")
+    for key in ("limit", "task_limit", "edit_limit"):
+        v = getattr(cfg, key)
+        if v is not None and v < 2:
+            raise ConfigError(f"{key}={v}: expected at least 2 (FID needs 2 motions) or null")
+    if cfg.mm_texts < 1 or cfg.mm_gens < 2:
+        raise ConfigError(f"mm_texts={cfg.mm_texts} mm_gens={cfg.mm_gens}: MultiModality needs "
+                          "at least 1 text and 2 generations")
+
+
+# -- rows -------------------------------------------------------------------------------------
+
+def _cell(mean: float, ci: float | None) -> dict[str, float | None]:
+    """ci None: a single figure with no spread to report (one run, no shuffles)."""
+    return {"mean": float(mean), "ci": None if ci is None else float(ci)}
+
+
+def _over_runs(runs: list[dict[str, float]]) -> dict[str, dict[str, float]]:
+    """Per-run figures -> mean and 95% half-width over runs; with one run, the shuffles' CI."""
+    keys = [k for k in runs[0] if not k.endswith("_ci") and k not in ("n", "batch_size")]
+    if len(runs) == 1:
+        return {k: _cell(runs[0][k], runs[0].get(f"{k}_ci")) for k in keys}
+    return {k: _cell(*M.confidence_interval([r[k] for r in runs])) for k in keys}
+
+
+def _rep(fps: float = 20.0):
+    from msq.representation import get_representation
+
+    return get_representation("h3d263", fps=fps)
+
+
+def _pad(clips: list[np.ndarray]) -> tuple[np.ndarray, np.ndarray]:
+    from msq.eval.evaluator import pad_features
+
+    return pad_features(clips)
+
+
+def real_row(ev, held: HeldOut, repeats: int, seed: int) -> dict[str, dict[str, float]]:
+    """The "Real (held-out)" row: R-precision, MM-Dist, Diversity, skating over shuffles; FID of
+    the first half against the second."""
+    feats, lengths = _pad(held.feats)
+    row = ev.score_set(feats, lengths, held.texts, repeats=repeats, seed=seed)
+    half = len(feats) // 2
+    emb = ev.embed_motion(feats, lengths)
+    row["fid"] = M.frechet_distance(emb[:half], emb[half:]) if half >= 2 else float("nan")
+    return _over_runs([row])
+
+
+def _bar(total: int, desc: str, on: bool):
+    from tqdm import tqdm
+
+    return tqdm(total=total, desc=desc, unit="motion", disable=not on, dynamic_ncols=True,
+                mininterval=1.0, file=sys.stderr)
+
+
+def _generate(gen, texts: list[str], frames: list[int], cfg: TasksEvalConfig, seed: int,
+              bar) -> list[np.ndarray]:
+    from msq.tasks import generate_ids
+    from msq.tasks.common import decode_features
+
+    out: list[np.ndarray] = []
+    for a in range(0, len(texts), cfg.batch):
+        ids, fr = generate_ids(gen, texts[a:a + cfg.batch], frames[a:a + cfg.batch],
+                               steps=cfg.steps, temperature=cfg.temperature,
+                               cfg_scale=cfg.cfg_scale, seed=seed * 100_003 + a)
+        out += [f.numpy() for f in decode_features(gen, ids, fr)]
+        bar.update(len(fr))
+    return out
+
+
+def t2m_section(gen, ev, held: HeldOut, cfg: TasksEvalConfig) -> dict[str, Any]:
+    """Rows "real" and "ours" (+ MultiModality, MPJPE to ground truth), and the length
+    estimator's mean absolute error in frames."""
+    from msq.tasks.common import text_condition
+    from msq.tasks.generate import predict_lengths
+
+    frames = [int(n) for n in held.lengths]
+    real_feats, real_lengths = _pad(held.feats)
+    rep = gen.tokenizer.representation
+    gt = [rep.decode(f) for f in held.feats]
+    k = min(cfg.mm_texts, len(held.texts))
+    bar = _bar(cfg.runs * (len(frames) + k * cfg.mm_gens), "t2m", cfg.progress)
+    runs = []
+    for r in range(cfg.runs):
+        out = _generate(gen, held.texts, frames, cfg, cfg.seed + r, bar)
+        feats, lengths = _pad(out)
+        row = ev.score_set(feats, lengths, held.texts, real_feats=real_feats,
+                           real_lengths=real_lengths, repeats=cfg.repeats, seed=cfg.seed + r)
+        row["mpjpe_mm"] = float(np.mean([M.mpjpe(rep.decode(f), g)
+                                         for f, g in zip(out, gt, strict=True)]))
+        mm_texts = [t for t in held.texts[:k] for _ in range(cfg.mm_gens)]
+        mm = _generate(gen, mm_texts, [f for f in frames[:k] for _ in range(cfg.mm_gens)], cfg,
+                       cfg.seed + r + 7919, bar)
+        emb = ev.embed_motion(*_pad(mm)).reshape(k, cfg.mm_gens, -1)
+        row["multimodality"] = M.multimodality(emb, np.random.default_rng(cfg.seed + r))
+        runs.append(row)
+    bar.close()
+    length_err = None
+    if gen.length is not None:
+        pred = predict_lengths(gen, text_condition(gen, held.texts)[1])
+        length_err = float(np.mean(np.abs(np.array(pred) - np.array(frames))))
+    return {"rows": {"real": real_row(ev, held, cfg.repeats, cfg.seed), "ours": _over_runs(runs)},
+            "n": len(frames), "runs": cfg.runs, "length_mae_frames": length_err}
+
+
+def _score_outputs(ev, joints: list[np.ndarray], texts: list[str], held: HeldOut,
+                   cfg: TasksEvalConfig, seed: int) -> dict[str, float]:
+    """R-precision, FID (vs all held-out windows) and skating of task outputs `(T_i, 22, 3)`."""
+    rep = _rep(ev.model.config.fps)
+    feats, lengths = _pad([rep.encode(j).astype(np.float32) for j in joints])
+    real_feats, real_lengths = _pad(held.feats)
+    return ev.score_set(feats, lengths, texts, real_feats=real_feats, real_lengths=real_lengths,
+                        repeats=cfg.repeats, seed=seed)
+
+
+def control_section(gen, ev, held: HeldOut, cfg: TasksEvalConfig) -> dict[str, Any]:
+    from msq.tasks import control
+
+    n = len(held.texts)
+    bar, runs = _bar(cfg.task_runs * n, "control", cfg.progress), []
+    for r in range(cfg.task_runs):
+        joints, errs = [], []
+        for i in range(n):
+            motion, err = control(gen, held.joints[i][:, 0], held.texts[i], steps=cfg.steps,
+                                  temperature=cfg.temperature, cfg_scale=cfg.cfg_scale,
+                                  seed=(cfg.seed + r) * 100_003 + i)
+            joints.append(motion.joints)
+            errs.append(err)
+            bar.update()
+        row = _score_outputs(ev, joints, held.texts, held, cfg, cfg.seed + r)
+        row["pelvis_error_cm"] = float(np.mean(errs))
+        runs.append(row)
+    bar.close()
+    return {"rows": {"ours": _over_runs(runs)}, "n": n, "runs": cfg.task_runs}
+
+
+def inpaint_section(gen, ev, held: HeldOut, cfg: TasksEvalConfig) -> dict[str, Any]:
+    """One row per mode; a window whose mask keeps no token (or every token) is skipped and
+    counted in `skipped`."""
+    from msq.motion import Motion
+    from msq.tasks import TaskError, inpaint
+
+    n = len(held.texts)
+    bar = _bar(cfg.task_runs * n * len(INPAINT_MODES), "inpaint", cfg.progress)
+    rows, skipped = {}, {}
+    for mode in INPAINT_MODES:
+        runs = []
+        for r in range(cfg.task_runs):
+            joints, texts, errs, skip = [], [], [], 0
+            for i in range(n):
+                src = Motion(held.joints[i], gen.tokenizer.fps, text=held.texts[i])
+                try:
+                    motion, err = inpaint(gen, src, mode, text=held.texts[i], steps=cfg.steps,
+                                          temperature=cfg.temperature, cfg_scale=cfg.cfg_scale,
+                                          seed=(cfg.seed + r) * 100_003 + i)
+                except TaskError:
+                    skip += 1
+                else:
+                    joints.append(motion.joints)
+                    texts.append(held.texts[i])
+                    errs.append(err)
+                bar.update()
+            if len(joints) < 2:
+                raise ValueError(f"inpaint mode={mode}: {len(joints)} of {n} windows could be "
+                                 "inpainted; the table needs at least 2")
+            row = _score_outputs(ev, joints, texts, held, cfg, cfg.seed + r)
+            row["kept_error_mm"] = float(np.mean(errs))
+            runs.append(row)
+        rows[mode], skipped[mode] = _over_runs(runs), skip
+    bar.close()
+    return {"rows": rows, "n": n, "runs": cfg.task_runs, "skipped": skipped}
+
+
+def _retrieval(gen_emb: np.ndarray, tgt: np.ndarray, src: np.ndarray, repeats: int,
+               seed: int) -> dict[str, float]:
+    rng = np.random.default_rng(seed)
+    bs = min(32, len(gen_emb))
+    runs = [M.motionfix_retrieval(gen_emb, tgt, src, batch_size=bs, rng=rng)
+            for _ in range(repeats)]
+    row: dict[str, float] = {"batch_size": float(bs)}
+    for k in runs[0]:
+        row[k], row[f"{k}_ci"] = M.confidence_interval([x[k] for x in runs])
+    return row
+
+
+def edit_section(gen_edit, ev, cfg: TasksEvalConfig) -> dict[str, Any]:
+    if gen_edit is None:
+        return {"rows": {}, "not_run": "no edit checkpoint"}
+    from msq.motion import Motion
+    from msq.tasks import edit
+    from msq.tasks.common import max_frames
+
+    fps = gen_edit.tokenizer.fps
+    src, tgt, texts = load_triplets(cfg.edits_heldout, cfg.edit_limit, max_frames(gen_edit), fps)
+    rep = _rep(ev.model.config.fps)
+
+    def embed(joints: list[np.ndarray]) -> np.ndarray:
+        return ev.embed_motion(*_pad([rep.encode(j).astype(np.float32) for j in joints]))
+
+    src_emb, tgt_emb = embed(src), embed(tgt)
+    bar, runs = _bar(cfg.task_runs * len(src), "edit", cfg.progress), []
+    for r in range(cfg.task_runs):
+        out = []
+        for i, (s, t) in enumerate(zip(src, texts, strict=True)):
+            out.append(edit(gen_edit, Motion(s, fps), t, steps=cfg.edit_steps,
+                            temperature=cfg.temperature, cfg_scale=cfg.edit_cfg,
+                            seed=(cfg.seed + r) * 100_003 + i).joints)
+            bar.update()
+        runs.append(_retrieval(embed(out), tgt_emb, src_emb, cfg.repeats, cfg.seed + r))
+    bar.close()
+    base = _retrieval(src_emb, tgt_emb, src_emb, cfg.repeats, cfg.seed)
+    return {"rows": {"ours": _over_runs(runs), "source": _over_runs([base])}, "n": len(src),
+            "runs": cfg.task_runs}
+
+
+# -- the run ----------------------------------------------------------------------------------
+
+def _stamp(folder: str | None) -> list[float] | None:
+    """(bytes, newest mtime) of a checkpoint folder's files: a retrained checkpoint under the
+    same path is not mistaken for the one a stored section was computed with."""
+    if folder is None or not Path(folder).is_dir():
+        return None
+    files = [f.stat() for f in Path(folder).rglob("*") if f.is_file()]
+    return [float(sum(f.st_size for f in files)), max((f.st_mtime for f in files), default=0.0)]
+
+
+def section_settings(cfg: TasksEvalConfig, name: str) -> dict[str, Any]:
+    """The settings a section's figures depend on: a stored section is reused only when these
+    are unchanged."""
+    common = dict(evaluator=cfg.evaluator, evaluator_stamp=_stamp(cfg.evaluator),
+                  repeats=cfg.repeats, seed=cfg.seed, temperature=cfg.temperature)
+    if name == "edit":
+        return dict(common, edit_checkpoint=cfg.edit_checkpoint,
+                    edit_stamp=_stamp(cfg.edit_checkpoint), edits_heldout=cfg.edits_heldout,
+                    edit_limit=cfg.edit_limit, edit_steps=cfg.edit_steps, edit_cfg=cfg.edit_cfg,
+                    task_runs=cfg.task_runs)
+    common.update(checkpoint=cfg.checkpoint, checkpoint_stamp=_stamp(cfg.checkpoint),
+                  heldout=cfg.heldout, limit=cfg.limit,
+                  steps=cfg.steps, cfg_scale=cfg.cfg_scale)
+    if name == "t2m":
+        return dict(common, runs=cfg.runs, mm_texts=cfg.mm_texts, mm_gens=cfg.mm_gens)
+    return dict(common, task_limit=cfg.task_limit, task_runs=cfg.task_runs)
+
+
+def run(cfg: TasksEvalConfig, command: str | None = None) -> dict[str, Any]:
+    """Compute the missing (or, with `force`, all) sections of `cfg.sections`; OUT.json and
+    OUT.md are rewritten after each section. Returns the JSON payload."""
+    import torch
+
+    from msq.eval.evaluator import Evaluator
+    from msq.eval.tasks_report import machine_info, path_size, render_markdown
+    from msq.tasks.common import max_frames
+    from msq.transformer_io import load_generator
+
+    check_config(cfg)
+    if cfg.threads > 0:
+        torch.set_num_threads(cfg.threads)
+    json_path, md_path = Path(f"{cfg.out}.json"), Path(f"{cfg.out}.md")
+    old: dict[str, Any] = {}
+    if json_path.is_file():
+        try:
+            old = json.loads(json_path.read_text()).get("sections", {})
+        except (OSError, json.JSONDecodeError, AttributeError):
+            old = {}  # an unreadable earlier result is recomputed, not trusted
+    payload: dict[str, Any] = {
+        "command": command or "msq evaluate-tasks " + shlex.join(sys.argv[1:]),
+        "config": asdict(cfg), "machine": machine_info(),
+        "checkpoints": {k: {"path": p, "bytes": path_size(p)} for k, p in
+                        (("checkpoint", cfg.checkpoint), ("edit_checkpoint", cfg.edit_checkpoint),
+                         ("evaluator", cfg.evaluator)) if p is not None},
+        # sections not asked for this time stay in the table as they were
+        "sections": {n: dict(old[n], reused=True) for n in SECTIONS
+                     if n not in cfg.sections and isinstance(old.get(n), dict)}}
+    gen = ev = held = None
+    for name in cfg.sections:
+        settings = section_settings(cfg, name)
+        prev = old.get(name)
+        if not cfg.force and isinstance(prev, dict) and prev.get("settings") == settings:
+            payload["sections"][name] = dict(prev, reused=True)
+            continue
+        start = time.perf_counter()
+        ev = ev or Evaluator.from_pretrained(cfg.evaluator)
+        if name == "edit":
+            gen_edit = None
+            if cfg.edit_checkpoint is not None:
+                from msq.tasks.edit import check_edit_bundle
+
+                gen_edit = load_generator(cfg.edit_checkpoint)
+                check_edit_bundle(gen_edit)
+            part = edit_section(gen_edit, ev, cfg)
+        else:
+            gen = gen or load_generator(cfg.checkpoint)
+            held = held or load_heldout(cfg.heldout, cfg.limit, max_frames(gen),
+                                        gen.tokenizer.fps)
+            task_held = subset(held, cfg.task_limit)
+            fn = {"t2m": t2m_section, "control": control_section,
+                  "inpaint": inpaint_section}[name]
+            part = fn(gen, ev, held if name == "t2m" else task_held, cfg)
+        part.update(settings=settings, wall_s=round(time.perf_counter() - start, 2),
+                    reused=False)
+        payload["sections"][name] = part
+        _write(payload, json_path, md_path, render_markdown)
+    _write(payload, json_path, md_path, render_markdown)
+    return payload
+
+
+def _write(payload: dict[str, Any], json_path: Path, md_path: Path, render) -> None:
+    secs = payload["sections"]
+    payload["sections"] = {n: secs[n] for n in SECTIONS if n in secs}
+    write_text_atomic(json_path, json.dumps(payload, indent=1, allow_nan=True) + "\n")
+    write_text_atomic(md_path, render(payload))
+
+
+def main(overrides: list[str] | None = None) -> None:
+    args = list(sys.argv[1:] if overrides is None else overrides)
+    cfg = tasks_config(args)
+    payload = run(cfg, "msq evaluate-tasks " + shlex.join(args))
+    walls = ", ".join(f"{k} {v['wall_s']:.0f}s" + (" (reused)" if v.get("reused") else "")
+                      for k, v in payload["sections"].items() if "wall_s" in v)
+    print(f"motion-task table -> {cfg.out}.md, {cfg.out}.json ({walls})")
+
+
+__all__ = ["HeldOut", "TasksEvalConfig", "check_config", "load_heldout", "load_triplets",
+           "main", "real_row", "run", "section_settings", "tasks_config"]
