@@ -13,6 +13,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[2] / "tools"))
 
 import make_caption_corpus as C  # noqa: E402
 
+from hsi.synth import paraphrase as P  # noqa: E402
 from msq.motion import Motion  # noqa: E402
 
 CFG = C.CorpusConfig()
@@ -112,11 +113,11 @@ def test_paraphrases_keep_the_facts(windows):
 
 def test_reword_examples():
     rng = np.random.default_rng(0)
-    out = {C.reword("slowly walks four steps forward and turns left", rng) for _ in range(30)}
+    out = {P.reword("slowly walks four steps forward and turns left", rng) for _ in range(30)}
     assert len(out) > 5
     assert all("four step" in o and "left" in o for o in out)
     assert all(any(x in o for x in ("slow", "leisurely")) for o in out)
-    assert C.split_clauses("a person walks two steps forward and turns left, sits down on a "
+    assert P.split_clauses("a person walks two steps forward and turns left, sits down on a "
                            "chair and stands up.")[1] == [
         "walks two steps forward and turns left", "sits down on a chair", "stands up"]
 

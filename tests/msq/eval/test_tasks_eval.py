@@ -20,7 +20,6 @@ from tests.msq.tasks_helpers import tiny_generator
 from tests.msq.test_tokenizer import walk
 
 EVALUATOR = REPO_ROOT / "checkpoints" / "msq-eval"
-HELDOUT = REPO_ROOT / "outputs" / "captions" / "heldout"
 needs_evaluator = pytest.mark.skipif(not (EVALUATOR / "config.json").is_file(),
                                      reason="checkpoints/msq-eval absent (python -m "
                                             "msq.eval.train)")
@@ -166,14 +165,26 @@ def test_bad_config_errors_clearly(setup, tmp_path, capsys):
     assert not (tmp_path / "o.json").exists() and not (tmp_path / "o.md").exists()
 
 
+@pytest.fixture(scope="module")
+def heldout_windows(tmp_path_factory) -> Path:
+    """A small held-out caption corpus, built the way the shipped table's is (held-out seeds)."""
+    import sys
+
+    sys.path.insert(0, str(REPO_ROOT / "tools"))
+    import make_caption_corpus
+
+    out = tmp_path_factory.mktemp("heldout")
+    assert make_caption_corpus.main(["--out", str(out), "--seeds", "100000:100022",
+                                     "--quiet"]) == 0
+    return out
+
+
 @needs_evaluator
-@pytest.mark.skipif(not HELDOUT.is_dir(), reason="outputs/captions/heldout absent "
-                                                 "(tools/make_caption_corpus.py)")
-def test_real_row_beats_chance_on_real_heldout_windows():
+def test_real_row_beats_chance_on_real_heldout_windows(heldout_windows):
     from msq.eval import Evaluator
     from msq.eval.tasks import load_heldout, real_row
 
-    held = load_heldout(str(HELDOUT), limit=64)
+    held = load_heldout(str(heldout_windows), limit=64)
     assert len(held.texts) == 64 and all(len(f) <= 196 for f in held.feats)
     row = real_row(Evaluator.from_pretrained(EVALUATOR), held, repeats=5, seed=0)
     assert row["top1"]["mean"] > 3 / 32      # chance is 1/32 in batches of 32
