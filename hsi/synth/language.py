@@ -13,10 +13,10 @@ four steps forward and sits down on a chair." The segments (`hsi.synth.segments.
 stand, sit, lie, ground) come from the synthesis or from `segment_motion`; per walk: the number
 of steps (`count_steps`) or of hops (flights with both feet off the ground and both swinging),
 the direction of travel relative to the initial facing, a turn of more than 45 degrees, and a
-speed word (mean pelvis speed below 0.6 m/s "slowly", above 1.5 "quickly", above 2.2 m/s or
-mostly flights a run); walks separated by short stands are one walk; per sit-down and
-stand-up: "slowly" when the pelvis takes more than 2.5 s from 10 % to 90 % of its travel,
-"quickly" under 0.8 s.
+speed word (mean pelvis speed over the frames that move faster than 0.25 m/s, so pauses do not
+count: below 0.6 m/s "slowly", above 1.5 "quickly", above 2.2 m/s or mostly flights a run);
+walks separated by short stands are one walk; per sit-down and stand-up: "slowly" when the
+pelvis takes more than 2.5 s from 10 % to 90 % of its travel, "quickly" under 0.8 s.
 """
 
 from __future__ import annotations
@@ -154,11 +154,17 @@ def count_hops(j: np.ndarray, fps: float, lift: float = 0.08, min_s: float = 0.0
     return int(sum(b - a >= min_s * fps for a, b in zip(edges[::2], edges[1::2], strict=True)))
 
 
+MOVING_SPEED = 0.25  # m/s of the pelvis: slower frames of a walk segment are pauses, not pace
+
+
 def _walk_clause(j: np.ndarray, fps: float) -> str:
     steps, hops = count_steps(j, fps), count_hops(j, fps)
     p = j[:, 0, :2]
-    path = float(np.linalg.norm(np.diff(p, axis=0), axis=1).sum())
-    speed = path / max((len(j) - 1) / fps, 1e-6)
+    v = np.linalg.norm(np.diff(p, axis=0), axis=1) * fps
+    # the pace of the walking itself: pauses merged into a walk (merge_walks) and the start and
+    # stop ramps would otherwise make most walks read "slowly"
+    moving = v > MOVING_SPEED
+    speed = float(v[moving].mean()) if moving.mean() > 0.1 else float(v.mean()) if len(v) else 0.0
     f0 = facing(j[:1])[0]
     move = p[-1] - p[0]
     # both feet swing in every flight of a hop (two swings per flight), one foot in a run's

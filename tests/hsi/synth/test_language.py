@@ -26,6 +26,7 @@ from hsi.synth.relations import (
 from hsi.synth.segments import Segment, count_steps, segment_motion
 from hsi.synth.walk import synth_walk
 from msq.io import load_bvh
+from msq.motion import Motion
 from scenes.furniture import KINDS, resolve_params
 from scenes.layout import Door, Layout, PlacedObject, Room, build_scene
 from scenes.procedural import demo_scene, generate_scene
@@ -174,3 +175,17 @@ def test_captions_of_real_takes(cmu_dir):
     assert text.startswith("a person lies on the floor") and "gets up" in text
     assert "walks" in caption("131_01", 120.0)
     assert caption("01_01", 120.0).startswith("a person hops")
+
+
+def test_walk_pace_ignores_pauses():
+    """A standing pause merged into a walk halves its mean speed but not its pace."""
+    rng = np.random.default_rng(3)
+    m = synth_walk(np.array([[0.0, 0.0], [0.0, 3.0]]), BodyShape.from_height(1.75), rng,
+                   speed=1.0)
+    j = m.joints
+    half = len(j) // 2
+    paused = np.concatenate([j[:half], np.repeat(j[half:half + 1], len(j), axis=0), j[half:]])
+    v = np.linalg.norm(np.diff(paused[:, 0, :2], axis=0), axis=1) * m.fps
+    assert v.mean() < 0.6 < v[v > 0.25].mean()  # the old whole-segment mean read "slowly"
+    text = describe_motion(Motion(paused, m.fps), [Segment("walk", 0, len(paused))])
+    assert "walks" in text and "slowly" not in text, text
