@@ -5,7 +5,7 @@ text: ???           # the edit, e.g. "raise the left arm higher"
 fps: null           # the source's frame rate when its file stores none
 steps: 1            # the paper predicts the edit in one iteration
 cfg: 1.0
-checkpoint: checkpoints/msq-t2m   # generator bundle (msq.transformer_io.save_generator)
+checkpoint: checkpoints/msq-edit  # edit bundle (msq train-transformer task=edit)
 text_model: null    # text-encoder folder; null = the bundle's (MiniLM by default)
 out: ???            # output Motion NPZ
 video: null         # optional MP4 of the result (msq.video)

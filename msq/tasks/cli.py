@@ -65,6 +65,7 @@ class EditConfig(SamplingConfig):
     fps: float | None = None
     steps: int = 1              # the paper predicts the edit in a single iteration
     cfg: float = 1.0
+    checkpoint: str = "checkpoints/msq-edit"  # a bundle trained with task=edit
 
 
 def parse(name: str, overrides: Sequence[str], schema: type[C]) -> C:
