@@ -37,7 +37,10 @@ gradient goes (the first pulls the encoders toward the quantized sum, the second
 projections and coarser scales toward the encoders). Optional, off by default:
 `partial_weight` adds, for each s < S, rec over scale s's channels of D(f_s) (so "MSQ(1, s)"
 reconstructs the parts scale s covers; costs S - 1 extra decoder passes); `velocity_weight`
-adds rec on the frame-to-frame differences of the features.
+adds rec on the frame-to-frame differences of the features. `root_weight` scales the error of
+the pelvis-owned channels inside rec: h3d263 integrates its root angular and linear velocities
+over time, so a small per-frame bias there becomes a heading and position drift that dominates
+MPJPE, even root-aligned (the heading turns every joint).
 """
 
 from __future__ import annotations
@@ -91,6 +94,7 @@ class TokenizerConfig:
     commit_weight: float = 0.1       # the 0.1 of Eq. 1
     partial_weight: float = 0.0      # per-scale partial reconstruction term (off)
     velocity_weight: float = 0.0     # velocity term (off)
+    root_weight: float = 1.0         # weight of the pelvis-owned channels in rec (1 = Eq. 1)
 
     def resolved_fps(self) -> float:
         return float(self.fps) if self.fps is not None else DEFAULT_FPS.get(self.representation,
@@ -170,6 +174,10 @@ class MSQTokenizer(nn.Module):
                                self.dim)
         self.register_buffer("mean", torch.zeros(self.dim))
         self.register_buffer("std", torch.ones(self.dim))
+        # rebuilt from the config, so not saved: checkpoints keep the same tensors
+        weight = torch.ones(self.dim)
+        weight[torch.from_numpy(self.representation.channels([0]))] = float(c.root_weight)
+        self.register_buffer("channel_weight", weight, persistent=False)
 
     # ---- sizes and statistics -----------------------------------------------------------------
 
@@ -302,7 +310,7 @@ class MSQTokenizer(nn.Module):
         losses["commit"] = commit
         loss = losses["recon"] + cfg.commit_weight * commit
         if cfg.partial_weight > 0:
-            part = [self._rec(self.decode_latent(f, lengths)[..., ch], x[..., ch], frames)
+            part = [self._rec(self.decode_latent(f, lengths)[..., ch], x[..., ch], frames, ch)
                     for f, ch in zip(sums[:-1], self._channels[:-1], strict=True)]
             losses["partial"] = sum(part, recon.new_zeros(())) / max(len(part), 1)
             loss = loss + cfg.partial_weight * losses["partial"]
@@ -313,10 +321,18 @@ class MSQTokenizer(nn.Module):
         raw = torch.where(frames[..., None], self.denormalize(recon), 0.0)
         return TokenizerOutput(raw, loss, losses, ids, zs, sums, lengths, n, counts)
 
-    def _rec(self, pred: Tensor, target: Tensor, mask: Tensor) -> Tensor:
+    def _rec(self, pred: Tensor, target: Tensor, mask: Tensor,
+             channels: Tensor | None = None) -> Tensor:
+        """Masked mean of the per-channel error of `pred`, `target` `(B, T, C)`; `channels
+        (C,)` says which feature channels they hold (None = all), to pick their weights."""
         if self.config.recon_loss == "smooth_l1":
-            return _masked_mean(F.smooth_l1_loss(pred, target, reduction="none"), mask)
-        return _masked_mean((pred - target).abs(), mask)
+            err = F.smooth_l1_loss(pred, target, reduction="none")
+        else:
+            err = (pred - target).abs()
+        if self.config.root_weight != 1.0:
+            w = self.channel_weight if channels is None else self.channel_weight[channels]
+            err = err * w
+        return _masked_mean(err, mask)
 
     # ---- public token API ---------------------------------------------------------------------
 

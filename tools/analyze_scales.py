@@ -36,7 +36,7 @@ from msq.train.evaluate import windows_tensor  # noqa: E402
 from msq.train.metrics import evaluate_reconstruction, mpjpe  # noqa: E402
 
 CHAIN_COLOURS = ("#d62728", "#1f77b4", "#333333", "#ff7f0e", "#2ca02c")
-HEADER = ["variant", "scales decoded", "MPJPE mm", "root-aligned mm"]
+HEADER = ["variant", "scales decoded", "MPJPE mm", "root-aligned mm", "local mm"]
 
 
 def table_variants(num_scales: int) -> list[tuple[str, list[int]]]:
@@ -54,12 +54,14 @@ def figure_variants(num_scales: int) -> list[tuple[str, list[int]]]:
 
 
 def scale_table(model: MSQTokenizer, x, n) -> list[dict]:
-    """One dict per Table 1 row: name, scales (0-based), mpjpe_mm, mpjpe_root_mm."""
+    """One dict per Table 1 row: name, scales (0-based), mpjpe_mm, mpjpe_root_mm,
+    mpjpe_local_mm."""
     rows = []
     for name, scales in table_variants(model.num_scales):
         r = evaluate_reconstruction(model, x, n, scales=scales)
         rows.append({"name": name, "scales": scales, "mpjpe_mm": r["mpjpe_mm"],
-                     "mpjpe_root_mm": r["mpjpe_root_mm"]})
+                     "mpjpe_root_mm": r["mpjpe_root_mm"],
+                     "mpjpe_local_mm": r["mpjpe_local_mm"]})
     return rows
 
 
@@ -69,7 +71,7 @@ def markdown_table(rows: Sequence[dict], title: str) -> str:
     for r in rows:
         decoded = ",".join(str(s + 1) for s in r["scales"]) or "none"
         lines.append(f"| {r['name']} | {decoded} | {r['mpjpe_mm']:.1f} | "
-                     f"{r['mpjpe_root_mm']:.1f} |")
+                     f"{r['mpjpe_root_mm']:.1f} | {r['mpjpe_local_mm']:.1f} |")
     return "\n".join(lines) + "\n"
 
 

@@ -1,6 +1,6 @@
 """The paper's Table A4 on our data: 2-, 4-, 6- and 8-scale tokenizers (configs/scales/N.yaml),
 each trained with the same budget (steps, batch, lr schedule, data, seed), then evaluated on the
-held-out synthetic windows: MPJPE (global, root-aligned) and mean codebook usage.
+held-out synthetic windows: MPJPE (global, root-aligned, local) and mean codebook usage.
 
     python tools/scale_presets_a4.py --out-root outputs/a4 --out-md docs/table_a4.md \
         --steps 1500 --lr 1e-3 --warmup 150 --threads 1
@@ -133,13 +133,14 @@ def evaluate_preset(final: Path, heldout: str, window: int, limit: int | None) -
     return {"scales": model.num_scales, "parameters": model.num_parameters(),
             "tokens": sum(model.preset.token_counts(window)),
             "mpjpe_mm": r["mpjpe_mm"], "mpjpe_root_mm": r["mpjpe_root_mm"],
-            "usage_mean": sum(usage) / len(usage), "usage_min": min(usage),
+            "mpjpe_local_mm": r["mpjpe_local_mm"], "usage_mean": sum(usage) / len(usage),
+            "usage_min": min(usage),
             "windows": r["windows"]}
 
 
 def markdown(rows: list[dict], args: argparse.Namespace) -> str:
     head = ["scales", "tokens / window", "parameters", "MPJPE mm", "root-aligned mm",
-            "held-out recon L1", "codebook usage mean (min)", "train min (shared CPU)"]
+            "local mm", "held-out recon L1", "codebook usage mean (min)", "train min (shared CPU)"]
     # repository-relative paths in the text, so the table reads the same in any checkout
     budget = " ".join(budget_overrides(args)).replace(f"{REPO}/", "")
     lines = ["## Table A4: number of scales, same training budget", "",
@@ -153,7 +154,8 @@ def markdown(rows: list[dict], args: argparse.Namespace) -> str:
              "| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
     for r in rows:
         lines.append(f"| {r['scales']} | {r['tokens']} | {r['parameters']} | "
-                     f"{r['mpjpe_mm']:.1f} | {r['mpjpe_root_mm']:.1f} | {r['val_recon']:.4f} | "
+                     f"{r['mpjpe_mm']:.1f} | {r['mpjpe_root_mm']:.1f} | "
+                     f"{r['mpjpe_local_mm']:.1f} | {r['val_recon']:.4f} | "
                      f"{100 * r['usage_mean']:.1f}% ({100 * r['usage_min']:.1f}%) | "
                      f"{r['train_s'] / 60:.1f} |")
     return "\n".join(lines) + "\n"
@@ -205,7 +207,8 @@ def main(argv: list[str] | None = None) -> int:
         rows.append({"preset": preset, "train_s": train_s,
                      "val_recon": last_val_recon(final.parent), **fig})
         print(f"scales {preset}: MPJPE {fig['mpjpe_mm']:.1f} mm, root-aligned "
-              f"{fig['mpjpe_root_mm']:.1f} mm, codebook usage {100 * fig['usage_mean']:.1f}% "
+              f"{fig['mpjpe_root_mm']:.1f} mm, local {fig['mpjpe_local_mm']:.1f} mm, codebook "
+              f"usage {100 * fig['usage_mean']:.1f}% "
               f"({time.perf_counter() - t0:.0f} s)", flush=True)
     text = markdown(rows, args)
     print("\n" + text)

@@ -41,8 +41,9 @@ def reconstruct_motion(model, motion, scales: list[int] | None = None):
     ids = model.encode(feats)
     rec = model.decode(ids, scales=scales, lengths=[len(feats)]).numpy()
     j_ref, j_rec = rep.decode(feats), rep.decode(rec)
-    figs = {"mpjpe_mm": mpjpe(j_rec, j_ref), "mpjpe_root_mm": mpjpe(j_rec, j_ref,
-                                                                    root_aligned=True),
+    figs = {"mpjpe_mm": mpjpe(j_rec, j_ref),
+            "mpjpe_root_mm": mpjpe(j_rec, j_ref, root_aligned=True),
+            "mpjpe_local_mm": mpjpe(j_rec, j_ref, local=True),
             "frames": int(len(feats)), "tokens": [int(len(i)) for i in ids]}
     meta = {"source": str(motion.meta.get("source", "")), "tokenizer": model.source, **figs}
     return (Motion(j_rec, model.fps, text=motion.text, meta=meta),
@@ -63,7 +64,8 @@ def reconstruct(overrides: list[str]) -> None:
     rec.save(out)
     print(f"{inp}: {figs['frames']} frames at {model.fps:g} fps, tokens per scale "
           f"{figs['tokens']}; MPJPE {figs['mpjpe_mm']:.1f} mm global, "
-          f"{figs['mpjpe_root_mm']:.1f} mm root-aligned -> {out}")
+          f"{figs['mpjpe_root_mm']:.1f} mm root-aligned, {figs['mpjpe_local_mm']:.1f} mm local "
+          f"-> {out}")
     if cfg.render:
         from msq.render_compare import render_compare
 
@@ -121,7 +123,8 @@ def evaluate_checkpoint(cfg: EvalConfig) -> dict:
         clips = D.encode_motions(D.load_cmu(SHARED_DATA / "cmu", [take]), rep, fps, "cmu")
         x, n = windows_tensor(clips, cfg.window)
         r = evaluate_reconstruction(model, x, n)
-        per_take[take] = {k: r[k] for k in ("mpjpe_mm", "mpjpe_root_mm", "frames")}
+        per_take[take] = {k: r[k] for k in ("mpjpe_mm", "mpjpe_root_mm", "mpjpe_local_mm",
+                                             "frames")}
     report["cmu"] = per_take
     if cfg.out:
         write_text_atomic(cfg.out, json.dumps(report, indent=1) + "\n")
@@ -140,13 +143,14 @@ def main(argv: list[str] | None = None) -> None:
     rep = evaluate_checkpoint(cfg)
     s = rep["synthetic_heldout"]
     print(f"held-out synthetic ({s['windows']} windows of <= {cfg.window} frames): MPJPE "
-          f"{s['mpjpe_mm']:.1f} mm global, {s['mpjpe_root_mm']:.1f} mm root-aligned")
+          f"{s['mpjpe_mm']:.1f} mm global, {s['mpjpe_root_mm']:.1f} mm root-aligned, "
+          f"{s['mpjpe_local_mm']:.1f} mm local")
     for i, c in enumerate(s["codebook"]):
         print(f"  scale {i + 1}: {c['used']}/{c['size']} codes used, perplexity "
               f"{c['perplexity']:.1f}")
     for take, r in rep["cmu"].items():
         print(f"CMU {take}: {r['frames']} frames, MPJPE {r['mpjpe_mm']:.1f} mm global, "
-              f"{r['mpjpe_root_mm']:.1f} mm root-aligned")
+              f"{r['mpjpe_root_mm']:.1f} mm root-aligned, {r['mpjpe_local_mm']:.1f} mm local")
 
 
 if __name__ == "__main__":

@@ -1,4 +1,4 @@
-"""Tokenizer metrics: MPJPE in millimetres (global and root-aligned) and codebook statistics.
+"""Tokenizer metrics: MPJPE in millimetres (global, root-aligned, local) and codebook statistics.
 
 MPJPE compares joints decoded from the reconstructed features with joints decoded from the input
 features by the same representation (for h3d263 that is the canonical body, as `recover_from_ric`
@@ -14,14 +14,31 @@ import numpy as np
 import torch
 
 
+def heading_frame(joints: np.ndarray) -> np.ndarray:
+    """Joints `(..., 22, 3)` z-up -> the same pose with the pelvis at the origin and the hip
+    axis (right hip -> left hip, projected on the floor) along +x: the body's own frame, which
+    a yaw about z and a translation take to any other."""
+    j = joints - joints[..., :1, :]
+    hip = j[..., 1, :2] - j[..., 2, :2]
+    yaw = np.arctan2(hip[..., 1], hip[..., 0])
+    c, s = np.cos(-yaw)[..., None], np.sin(-yaw)[..., None]
+    x, y = j[..., 0], j[..., 1]
+    return np.stack([c * x - s * y, s * x + c * y, j[..., 2]], axis=-1)
+
+
 def mpjpe(pred: np.ndarray, target: np.ndarray, mask: np.ndarray | None = None,
-          root_aligned: bool = False) -> float:
+          root_aligned: bool = False, local: bool = False) -> float:
     """Mean per-joint position error in mm. `pred`, `target`: `(..., T, 22, 3)` metres; `mask`
-    `(..., T)` True on real frames. `root_aligned` subtracts each frame's pelvis (joint 0)."""
+    `(..., T)` True on real frames. `root_aligned` subtracts each frame's pelvis (joint 0), as
+    HumanML3D tokenizer papers report it; `local` also turns each frame into the body's own
+    heading (`heading_frame`), so it measures the pose alone: h3d263 integrates the heading
+    from per-frame angular velocities, and a drift there turns every joint."""
     pred, target = np.asarray(pred, np.float64), np.asarray(target, np.float64)
     if pred.shape != target.shape:
         raise ValueError(f"mpjpe: shapes differ, {pred.shape} vs {target.shape}")
-    if root_aligned:
+    if local:
+        pred, target = heading_frame(pred), heading_frame(target)
+    elif root_aligned:
         pred = pred - pred[..., :1, :]
         target = target - target[..., :1, :]
     err = np.linalg.norm(pred - target, axis=-1).mean(-1)  # (..., T)
@@ -72,12 +89,12 @@ class CodebookCounter:
 def evaluate_reconstruction(model, feats: torch.Tensor, lengths: torch.Tensor,
                             batch_size: int = 64, scales: Sequence[int] | None = None
                             ) -> dict[str, object]:
-    """MPJPE (mm, global and root-aligned) and codebook statistics of `model` on windows
+    """MPJPE (mm: global, root-aligned, local) and codebook statistics of `model` on windows
     `feats (N, T, D)` raw with `lengths (N,)`. `scales` decodes only that subset (None = all)."""
     model.eval()
     rep = model.representation
     counter = CodebookCounter(model.codebook_sizes)
-    err_g, err_r, frames = 0.0, 0.0, 0
+    err_g, err_r, err_l, frames = 0.0, 0.0, 0.0, 0
     for a in range(0, len(feats), batch_size):
         x, n = feats[a:a + batch_size], lengths[a:a + batch_size]
         ids = model.encode(x, n)
@@ -89,6 +106,8 @@ def evaluate_reconstruction(model, feats: torch.Tensor, lengths: torch.Tensor,
             j_rec = rep.decode(rec[b, :k].numpy())
             err_g += mpjpe(j_rec, j_true) * k
             err_r += mpjpe(j_rec, j_true, root_aligned=True) * k
+            err_l += mpjpe(j_rec, j_true, local=True) * k
             frames += k
     return {"mpjpe_mm": err_g / max(frames, 1), "mpjpe_root_mm": err_r / max(frames, 1),
+            "mpjpe_local_mm": err_l / max(frames, 1),
             "frames": frames, "windows": len(feats), "codebook": counter.summary()}

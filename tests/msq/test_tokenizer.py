@@ -208,6 +208,25 @@ def test_loss_terms():
     assert int(ids[1].max()) < 64000 and mixed.decode(ids, lengths=lengths).shape == x.shape
 
 
+def test_root_weight_scales_only_the_pelvis_channels():
+    """rec with root_weight w equals the plain rec plus (w - 1) x the pelvis channels' share,
+    computed by hand from the reconstruction; the weights are not saved with the model."""
+    torch.manual_seed(5)
+    x, lengths = _batch([32, 20])
+    plain = MSQTokenizer(**SMALL).eval()
+    heavy = MSQTokenizer(**SMALL, root_weight=4.0).eval()
+    heavy.load_state_dict(plain.state_dict())
+    pelvis = torch.from_numpy(plain.representation.channels([0]))
+    assert pelvis.tolist() == [0, 1, 2, 3, 193, 194, 195]  # root velocities, height, pelvis vel
+    with torch.no_grad():
+        a, b = plain(x, lengths), heavy(x, lengths)
+        frames = torch.arange(x.shape[1])[None] < lengths[:, None]
+        err = (plain.normalize(a.recon) - plain.normalize(x)).abs()[frames]  # (N, D)
+    share = err[:, pelvis].sum() / err.numel()
+    assert torch.allclose(b.losses["recon"], a.losses["recon"] + 3.0 * share, rtol=1e-5)
+    assert "channel_weight" not in heavy.state_dict()
+
+
 # ---- config and checkpoints --------------------------------------------------------------------
 
 
