@@ -128,11 +128,6 @@ def sample_kwargs(steps: int, temperature: float, top_k: int | None, cfg_scale: 
     return dict(steps=steps, temperature=temperature, top_k=top_k, cfg_scale=cfg_scale, seed=seed)
 
 
-def mpjpe_mm(a: np.ndarray, b: np.ndarray) -> float:
-    """Mean per-joint position error in mm of `(T, J, 3)` arrays in metres."""
-    return float(np.linalg.norm(np.asarray(a) - np.asarray(b), axis=-1).mean() * 1000.0)
-
-
 def text_or_empty(text: str | None) -> str | None:
     if text is None:
         return None

@@ -39,11 +39,11 @@ from msq.tasks.common import (
     encode_ids,
     ids_lists,
     motion_features,
-    mpjpe_mm,
     text_condition,
     text_or_empty,
     token_counts,
 )
+from msq.train.metrics import mpjpe as mpjpe_mm
 
 if TYPE_CHECKING:
     from msq.transformer_io import Generator

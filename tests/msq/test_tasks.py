@@ -138,10 +138,17 @@ def test_inpaint_keeps_the_source_tokens(gen, source, mode):
     assert out.meta["fixed"] == [int(f.sum()) for f in fixed] and n_fixed > 0
     assert np.isfinite(err) and err == out.meta["kept_error_mm"]
     if mode == "prefix":  # frames under fixed tokens of every scale decode near the source
-        # (not exactly: the decoder's receptive field reaches into regenerated tokens)
-        inner = np.linalg.norm(out.joints[:8] - rec[:8], axis=-1).mean() * 1000
-        outer = np.linalg.norm(out.joints[30:] - rec[30:], axis=-1).mean() * 1000
-        assert inner < 60.0 and inner < outer / 5, (inner, outer)
+        # (not exactly: the decoder's receptive field, about 9 latent steps each way, reaches
+        # from frame 0 into the regenerated tokens after frame 18, and the random model's
+        # tokens there differ from seed to seed, so the absolute bound is on the median)
+        inner = []
+        for s in (0, 1, 2):
+            j = inpaint(gen, motion, mode, text="a person walks", seed=s)[0].joints
+            near = np.linalg.norm(j[:8] - rec[:8], axis=-1).mean() * 1000
+            far = np.linalg.norm(j[30:] - rec[30:], axis=-1).mean() * 1000
+            assert near < far / 5, (s, near, far)
+            inner.append(near)
+        assert np.median(inner) < 40.0, inner
 
 
 def test_inpaint_upper_body_keeps_the_pelvis_scale(gen, source):
