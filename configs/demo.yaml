@@ -3,7 +3,8 @@
 #    write a HUMANISE-style instruction, score the motion in the room, render an MP4 and a
 #    contact sheet, export NPZ / BVH / GLB / scores JSON;
 # 2. mocap: import a real CMU take, convert it to both representations and back, export BVH
-#    and re-import it (skipped with a note when ../shared/data is absent).
+#    and re-import it (skipped with a note when ../shared/data is absent);
+# 3. motion tasks with the shipped generator bundle (see tasks_checkpoint below).
 room: demo:living_room   # any scene path or demo:<name>
 target: sofa             # label of the seat to walk to and sit on
 start: [2.2, -1.4]       # start position (m) on the floor
