@@ -329,10 +329,8 @@ class MSQTokenizer(nn.Module):
             err = F.smooth_l1_loss(pred, target, reduction="none")
         else:
             err = (pred - target).abs()
-        if self.config.root_weight != 1.0:
-            w = self.channel_weight if channels is None else self.channel_weight[channels]
-            err = err * w
-        return _masked_mean(err, mask)
+        w = self.channel_weight if channels is None else self.channel_weight[channels]
+        return _masked_mean(err * w, mask)  # w is all ones at root_weight 1: exactly Eq. 1
 
     # ---- public token API ---------------------------------------------------------------------
 

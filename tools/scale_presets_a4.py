@@ -134,8 +134,7 @@ def evaluate_preset(final: Path, heldout: str, window: int, limit: int | None) -
             "tokens": sum(model.preset.token_counts(window)),
             "mpjpe_mm": r["mpjpe_mm"], "mpjpe_root_mm": r["mpjpe_root_mm"],
             "mpjpe_local_mm": r["mpjpe_local_mm"], "usage_mean": sum(usage) / len(usage),
-            "usage_min": min(usage),
-            "windows": r["windows"]}
+            "usage_min": min(usage), "windows": r["windows"]}
 
 
 def markdown(rows: list[dict], args: argparse.Namespace) -> str:

@@ -6,10 +6,10 @@
 # OUT.md (one table per task), atomically, after each section. A finished section is reused on a
 # re-run with the same settings unless force=true.
 #
-# Budget: the defaults are sized for about 15 minutes on 1 CPU thread. Measured on the smoke
-# bundle (width 128, depth 4; AMD EPYC, 1 thread, shared machine) with task_limit=256:
-# t2m 213 s, control 29 s (256 windows), inpainting 164 s (5 x 256), editing 11 s (200, K=1);
-# with all 450 windows (the default) about 9.5 minutes; a width-192 bundle about 1.5x that.
+# Budget: the defaults are sized for about 15 minutes on 1 CPU thread. Measured with the
+# shipped bundles (checkpoints/msq-t2m, width 128, depth 4; AMD EPYC, 1 thread) on all 450
+# held-out windows and 200 triplets: t2m 177 s, control 63 s, inpainting 319 s (5 modes),
+# editing 11 s (K=1): 570 s in all.
 # To get there, two things are below the HumanML3D protocol and the table's header says so:
 #   runs 2 generation repeats for the t2m CI (HumanML3D: 20); control / inpainting / editing
 #   run once (task_runs 1: the CI is then over R-precision shuffles);

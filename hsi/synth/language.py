@@ -164,7 +164,12 @@ def _walk_clause(j: np.ndarray, fps: float) -> str:
     # the pace of the walking itself: pauses merged into a walk (merge_walks) and the start and
     # stop ramps would otherwise make most walks read "slowly"
     moving = v > MOVING_SPEED
-    speed = float(v[moving].mean()) if moving.mean() > 0.1 else float(v.mean()) if len(v) else 0.0
+    if len(v) == 0:
+        speed = 0.0
+    elif moving.mean() > 0.1:
+        speed = float(v[moving].mean())
+    else:  # hardly moving at all: the plain mean says "slowly" as it should
+        speed = float(v.mean())
     f0 = facing(j[:1])[0]
     move = p[-1] - p[0]
     # both feet swing in every flight of a hop (two swings per flight), one foot in a run's

@@ -174,19 +174,19 @@ def t2m_section(gen, ev, held: HeldOut, cfg: TasksEvalConfig) -> dict[str, Any]:
     gt = [rep.decode(f) for f in held.feats]
     k = min(cfg.mm_texts, len(held.texts))
     bar = _bar(cfg.runs * (len(frames) + k * cfg.mm_gens), "t2m", cfg.progress)
+    mm_texts = [t for t in held.texts[:k] for _ in range(cfg.mm_gens)]
+    mm_frames = [f for f in frames[:k] for _ in range(cfg.mm_gens)]
     runs = []
     for r in range(cfg.runs):
         out = _generate(gen, held.texts, frames, cfg, cfg.seed + r, bar)
-        feats, lengths = _pad(out)
-        row = ev.score_set(feats, lengths, held.texts, real_feats=real_feats,
-                           real_lengths=real_lengths, repeats=cfg.repeats, seed=cfg.seed + r)
+        mm_feats, mm_lengths = _pad(_generate(gen, mm_texts, mm_frames, cfg, cfg.seed + r + 7919,
+                                              bar))
+        row = ev.score_set(*_pad(out), held.texts, real_feats=real_feats,
+                           real_lengths=real_lengths, repeats=cfg.repeats, seed=cfg.seed + r,
+                           mm_feats=mm_feats.reshape(k, cfg.mm_gens, *mm_feats.shape[1:]),
+                           mm_lengths=mm_lengths.reshape(k, cfg.mm_gens))
         row["mpjpe_mm"] = float(np.mean([M.mpjpe(rep.decode(f), g)
                                          for f, g in zip(out, gt, strict=True)]))
-        mm_texts = [t for t in held.texts[:k] for _ in range(cfg.mm_gens)]
-        mm = _generate(gen, mm_texts, [f for f in frames[:k] for _ in range(cfg.mm_gens)], cfg,
-                       cfg.seed + r + 7919, bar)
-        emb = ev.embed_motion(*_pad(mm)).reshape(k, cfg.mm_gens, -1)
-        row["multimodality"] = M.multimodality(emb, np.random.default_rng(cfg.seed + r))
         runs.append(row)
     bar.close()
     length_err = None
@@ -310,11 +310,13 @@ def edit_section(gen_edit, ev, cfg: TasksEvalConfig) -> dict[str, Any]:
 # -- the run ----------------------------------------------------------------------------------
 
 def _stamp(folder: str | None) -> list[float] | None:
-    """(bytes, newest mtime) of a checkpoint folder's files: a retrained checkpoint under the
-    same path is not mistaken for the one a stored section was computed with."""
+    """(bytes, newest mtime) of a checkpoint folder's weights and configs: a retrained
+    checkpoint under the same path is not mistaken for the one a stored section was computed
+    with, while editing its CARD.md or curves does not throw the figures away."""
     if folder is None or not Path(folder).is_dir():
         return None
-    files = [f.stat() for f in Path(folder).rglob("*") if f.is_file()]
+    files = [f.stat() for f in Path(folder).rglob("*")
+             if f.is_file() and f.suffix in (".safetensors", ".json")]
     return [float(sum(f.st_size for f in files)), max((f.st_mtime for f in files), default=0.0)]
 
 

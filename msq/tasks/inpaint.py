@@ -43,7 +43,7 @@ from msq.tasks.common import (
     text_or_empty,
     token_counts,
 )
-from msq.train.metrics import mpjpe as mpjpe_mm
+from msq.train.metrics import mpjpe
 
 if TYPE_CHECKING:
     from msq.transformer_io import Generator
@@ -164,9 +164,9 @@ def inpaint(gen: Generator, motion: Motion, mode: str, *, text: str | None = Non
     joints = rep.decode(decode_features(gen, ids, [frames])[0].numpy())
     ref = rep.decode(feats)
     pick = (kept, slice(None)) if mode in TEMPORAL else (slice(None), list(kept_joints))
-    err_global = mpjpe_mm(joints[pick[0]][:, pick[1]], ref[pick[0]][:, pick[1]])
-    err = mpjpe_mm(_root_relative(joints)[pick[0]][:, pick[1]],
-                   _root_relative(ref)[pick[0]][:, pick[1]])
+    err_global = mpjpe(joints[pick[0]][:, pick[1]], ref[pick[0]][:, pick[1]])
+    err = mpjpe(_root_relative(joints)[pick[0]][:, pick[1]],
+              _root_relative(ref)[pick[0]][:, pick[1]])
     meta = {"task": "inpaint", "mode": mode, "keep": keep, "kept_error_mm": err,
             "kept_error_global_mm": err_global,
             "fixed": [int(f.sum()) for f in fixed], "steps": steps, "seed": seed,

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
+import imageio.v3 as iio
 import numpy as np
 import pytest
 
@@ -75,7 +76,6 @@ def test_per_frame_mpjpe_is_the_known_offset() -> None:
 
 
 def test_mp4_has_every_frame_and_the_halves_follow_the_inputs(tmp_path: Path) -> None:
-    iio = pytest.importorskip("imageio.v3")
     a = walking_body(6)
     same = render_compare(a, a, tmp_path / "same.mp4", fps=20.0, style=SMALL)
     other = render_compare(a, raised_arm(a), tmp_path / "other.mp4", fps=20.0, style=SMALL)

@@ -19,10 +19,7 @@ from msq.transformer_io import save_generator
 from tests.msq.tasks_helpers import tiny_generator
 from tests.msq.test_tokenizer import walk
 
-EVALUATOR = REPO_ROOT / "checkpoints" / "msq-eval"
-needs_evaluator = pytest.mark.skipif(not (EVALUATOR / "config.json").is_file(),
-                                     reason="checkpoints/msq-eval absent (python -m "
-                                            "msq.eval.train)")
+EVALUATOR = REPO_ROOT / "checkpoints" / "msq-eval"   # shipped with the repository
 CAPTIONS = ["a person walks forward slowly", "someone strolls while turning left",
             "a man marches quickly ahead", "the person walks in a wide curve",
             "a person takes brisk steps", "someone ambles forward", "a walker turns right",
@@ -72,7 +69,6 @@ def table(setup):
     return _run(setup, "table")
 
 
-@needs_evaluator
 def test_every_section_and_column_with_finite_figures(setup, table):
     from msq.eval.tasks import load_heldout
 
@@ -114,7 +110,6 @@ def test_every_section_and_column_with_finite_figures(setup, table):
     assert all(s["wall_s"] >= 0 for s in saved["sections"].values())
 
 
-@needs_evaluator
 def test_resume_reuses_a_finished_section_unless_forced_or_changed(setup, table):
     path = setup / "table.json"
     data = json.loads(path.read_text())
@@ -141,7 +136,6 @@ def test_resume_reuses_a_finished_section_unless_forced_or_changed(setup, table)
     assert forced["sections"]["t2m"]["rows"]["ours"]["fid"]["mean"] != 123.0
 
 
-@needs_evaluator
 def test_no_edit_checkpoint_says_not_run(setup):
     out = _run(setup, "noedit", sections="[edit]", edit_checkpoint="null")
     assert out["sections"]["edit"]["not_run"] == "no edit checkpoint"
@@ -179,7 +173,6 @@ def heldout_windows(tmp_path_factory) -> Path:
     return out
 
 
-@needs_evaluator
 def test_real_row_beats_chance_on_real_heldout_windows(heldout_windows):
     from msq.eval import Evaluator
     from msq.eval.tasks import load_heldout, real_row
@@ -187,6 +180,7 @@ def test_real_row_beats_chance_on_real_heldout_windows(heldout_windows):
     held = load_heldout(str(heldout_windows), limit=64)
     assert len(held.texts) == 64 and all(len(f) <= 196 for f in held.feats)
     row = real_row(Evaluator.from_pretrained(EVALUATOR), held, repeats=5, seed=0)
-    assert row["top1"]["mean"] > 3 / 32      # chance is 1/32 in batches of 32
-    assert row["top3"]["mean"] > 9 / 32
+    # chance is 1/32 in batches of 32; the shipped evaluator measured 0.775 / 0.950 here
+    assert row["top1"]["mean"] > 0.5 and row["top3"]["mean"] > 0.8
+    assert row["top1"]["mean"] <= row["top2"]["mean"] <= row["top3"]["mean"]
     assert math.isfinite(row["fid"]["mean"]) and row["fid"]["ci"] is None

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
+import imageio.v3 as iio
 import numpy as np
 import pytest
 
@@ -28,7 +29,6 @@ def setup(tmp_path_factory) -> tuple[Path, Path]:
 
 def test_render_writes_every_frame_with_differing_halves(setup, tmp_path: Path,
                                                          capsys) -> None:
-    iio = pytest.importorskip("imageio.v3")
     tok, src = setup
     side = tmp_path / "side.mp4"
     reconstruct([f"checkpoint={tok}", f"input={src}", f"out={tmp_path / 'rec.npz'}",
