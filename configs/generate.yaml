@@ -11,3 +11,4 @@ video: null         # optional MP4 of the result (msq.video)
 temperature: 1.0
 top_k: null         # sample among the k most likely codes; null = all
 seed: 0
+precision: fp32     # fp32 | bf16 (bfloat16 autocast: faster on CPUs with bf16 units, ids not bit-exact)

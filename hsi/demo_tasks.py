@@ -152,6 +152,7 @@ def _control(gen: Generator, cfg: TasksDemoConfig, room: Scene, start_xy: Any, t
             "goal_xy": [round(float(v), 3) for v in traj[-1, :2]],
             "speed_ms": cfg.speed, "pelvis_height_m": cfg.pelvis_height,
             "pelvis_error_cm": float(err_cm), "pelvis_error_max_cm": float(per_frame.max()),
+            "generated_pelvis_error_cm": float(motion.meta["generated_pelvis_error_cm"]),
             "scores": {k: float(v) for k, v in figures.items()},
             "files": sorted([video.name, "control_sheet.png", "control.npz",
                              "control_trajectory.npy"])}
@@ -233,7 +234,8 @@ def markdown_rows(s: dict) -> list[tuple[str, str]]:
                                f"{c['trajectory_frames']} frames{clipped} at {c['speed_ms']:g} "
                                f"m/s, pelvis {c['pelvis_height_m']:g} m"),
         ("control pelvis error", f"mean {c['pelvis_error_cm']:.1f} cm, max "
-                                 f"{c['pelvis_error_max_cm']:.1f} cm"),
+                                 f"{c['pelvis_error_max_cm']:.1f} cm (the tokens alone: "
+                                 f"{c['generated_pelvis_error_cm']:.1f} cm)"),
         ("control scores (room)", f"contact {f['contact']:.3f}, non-collision "
                                   f"{f['non_collision']:.4f}, foot skating "
                                   f"{f['foot_skating']:.3f} m/s, floor penetration max "

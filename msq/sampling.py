@@ -64,6 +64,21 @@ class Speedups:
 
 NO_SPEEDUPS = Speedups(False, False, False, False)
 
+# "bf16" runs the transformer under bfloat16 autocast: on CPUs with AVX512-BF16 or AMX (and on
+# GPUs) faster (1.3x at batch 1, 1.5x at batch 32 with guidance on a 2-core AMD EPYC, see
+# tools/bench_sampling.py); not exact (logits move by bf16 rounding, so some draws differ), which
+# is why it is a precision choice and not one of the exact `Speedups`
+PRECISIONS = ("fp32", "bf16")
+
+
+def precision_context(precision: str, device: torch.device) -> contextlib.AbstractContextManager:
+    """The autocast context for a sampling `precision` ("fp32" | "bf16")."""
+    if precision not in PRECISIONS:
+        raise ValueError(f"precision must be one of {list(PRECISIONS)}, got {precision!r}")
+    if precision == "fp32":
+        return contextlib.nullcontext()
+    return torch.autocast(device.type, dtype=torch.bfloat16)
+
 
 def _filter_top_k(logits: Tensor, top_k: int | None) -> Tensor:
     if top_k is None or top_k <= 0 or top_k >= logits.shape[-1]:
@@ -95,8 +110,8 @@ def sample(model: MaskedTransformer, cond: Condition | None,
            lengths: Tensor | Sequence[int] | Sequence[Sequence[int]], steps: int = 5, *,
            temperature: float = 1.0, top_k: int | None = None, cfg_scale: float = 1.0,
            seed: int | None = 0, fixed_ids: Sequence[Tensor] | None = None,
-           fixed_mask: Sequence[Tensor] | None = None, speedups: Speedups | None = None
-           ) -> list[Tensor]:
+           fixed_mask: Sequence[Tensor] | None = None, speedups: Speedups | None = None,
+           precision: str = "fp32") -> list[Tensor]:
     """Generate ids per scale: list of (B, n_s_max) LongTensor, -1 beyond each sample's counts.
 
     cond: the condition (None = unconditional); lengths: token counts per scale, flat (S,) or
@@ -104,14 +119,16 @@ def sample(model: MaskedTransformer, cond: Condition | None,
     guidance, no extra pass); seed: makes the run reproducible (None = nondeterministic);
     fixed_ids/fixed_mask: per scale (B, n_s_max) ids and bool mask of tokens no iteration may
     change (fixed positions beyond a sample's counts are ignored). speedups: see `Speedups`
-    (None = all on); they change the speed only, never the ids.
+    (None = all on); they change the speed only, never the ids. precision: "fp32" or "bf16"
+    (bfloat16 autocast of the transformer; faster where the hardware has bf16 units, not exact).
     """
     sp = speedups or Speedups()
     ctx = torch.inference_mode() if sp.inference_mode else contextlib.nullcontext()
+    cast = precision_context(precision, next(model.parameters()).device)
     was_training = model.training
     model.eval()
     try:
-        with ctx:
+        with ctx, cast:
             return _sample(model, cond, lengths, steps, temperature, top_k, cfg_scale, seed,
                            fixed_ids, fixed_mask, sp)
     finally:
@@ -223,4 +240,5 @@ class _ConditionTokens:
         else:
             pairs = zip(model(ids, counts=counts, cond_tokens=self.cond),
                         model(ids, counts=counts, cond_tokens=self.uncond), strict=True)
-        return [u + cfg_scale * (c - u) for c, u in pairs]
+        # combined in float32: under bf16 autocast the difference c - u would lose its low bits
+        return [u.float() + cfg_scale * (c.float() - u.float()) for c, u in pairs]

@@ -40,7 +40,11 @@ reconstructs the parts scale s covers; costs S - 1 extra decoder passes); `veloc
 adds rec on the frame-to-frame differences of the features. `root_weight` scales the error of
 the pelvis-owned channels inside rec: h3d263 integrates its root angular and linear velocities
 over time, so a small per-frame bias there becomes a heading and position drift that dominates
-MPJPE, even root-aligned (the heading turns every joint).
+MPJPE, even root-aligned (the heading turns every joint). `drift_weight` penalises that drift
+directly: L1 on the running sum over the window of the raw error in the channels the
+representation integrates (`Representation.integrated_channels`; h3d263: yaw and xz root
+velocity, so the sum is the heading error in half-angle radians and the position error in
+metres at every frame). joints66 integrates nothing, so the term is absent there.
 """
 
 from __future__ import annotations
@@ -95,6 +99,7 @@ class TokenizerConfig:
     partial_weight: float = 0.0      # per-scale partial reconstruction term (off)
     velocity_weight: float = 0.0     # velocity term (off)
     root_weight: float = 1.0         # weight of the pelvis-owned channels in rec (1 = Eq. 1)
+    drift_weight: float = 0.0        # L1 on the running sum of the integrated channels' error
 
     def resolved_fps(self) -> float:
         return float(self.fps) if self.fps is not None else DEFAULT_FPS.get(self.representation,
@@ -178,6 +183,8 @@ class MSQTokenizer(nn.Module):
         weight = torch.ones(self.dim)
         weight[torch.from_numpy(self.representation.channels([0]))] = float(c.root_weight)
         self.register_buffer("channel_weight", weight, persistent=False)
+        self._integrated = torch.tensor(self.representation.integrated_channels,
+                                        dtype=torch.long)
 
     # ---- sizes and statistics -----------------------------------------------------------------
 
@@ -318,6 +325,9 @@ class MSQTokenizer(nn.Module):
             vmask = frames[:, 1:] & frames[:, :-1]
             losses["velocity"] = self._rec(recon.diff(dim=1), x.diff(dim=1), vmask)
             loss = loss + cfg.velocity_weight * losses["velocity"]
+        if cfg.drift_weight > 0 and len(self._integrated):
+            losses["drift"] = self._drift(recon, x, frames)
+            loss = loss + cfg.drift_weight * losses["drift"]
         raw = torch.where(frames[..., None], self.denormalize(recon), 0.0)
         return TokenizerOutput(raw, loss, losses, ids, zs, sums, lengths, n, counts)
 
@@ -331,6 +341,14 @@ class MSQTokenizer(nn.Module):
             err = (pred - target).abs()
         w = self.channel_weight if channels is None else self.channel_weight[channels]
         return _masked_mean(err * w, mask)  # w is all ones at root_weight 1: exactly Eq. 1
+
+    def _drift(self, pred: Tensor, target: Tensor, mask: Tensor) -> Tensor:
+        """Masked mean |running sum over time| of the raw error in the integrated channels of
+        normalised `pred`, `target` `(B, T, D)`: the heading (half-angle radians) and root
+        position (metres) drift the decoded motion would have at each frame of the window."""
+        ch = self._integrated
+        err = (pred[..., ch] - target[..., ch]) * self.std[ch]
+        return _masked_mean(torch.where(mask[..., None], err, 0.0).cumsum(dim=1).abs(), mask)
 
     # ---- public token API ---------------------------------------------------------------------
 

@@ -1,7 +1,8 @@
 """Text-to-motion sampling speed: one 196-frame sample with K iterations at batch 1 (text
 encoding included and excluded), throughput at batch 32, cfg 1 and cfg 4, each exact speed-up of
 msq.sampling (all on, all off, all on but one), tokens and FLOPs per forward (analytic and
-torch.utils.flop_counter), decode time (tokenizer decode + joints) and peak memory.
+torch.utils.flop_counter), decode time (tokenizer decode + joints), the bf16 precision (speed
+and how many greedy ids it shares with fp32) and peak memory.
 
     python tools/bench_sampling.py [--checkpoint DIR] [--quick] [--threads 2] [--width W --depth D]
 
@@ -125,8 +126,10 @@ def main() -> None:
     k = args.steps
     rows: list[list[object]] = []
 
-    def t2m(cond: Condition, w: float, sp: Speedups | None = None) -> list[torch.Tensor]:
-        return sample(model, cond, counts, k, cfg_scale=w, seed=0, speedups=sp)
+    def t2m(cond: Condition, w: float, sp: Speedups | None = None, precision: str = "fp32",
+            temperature: float = 1.0) -> list[torch.Tensor]:
+        return sample(model, cond, counts, k, cfg_scale=w, seed=0, speedups=sp,
+                      precision=precision, temperature=temperature)
 
     for w in (1.0, 4.0):
         def with_text(w: float = w) -> object:
@@ -140,6 +143,14 @@ def main() -> None:
     for w in (1.0, 4.0):
         t = median_time(lambda w=w: t2m(cond32, w), rep32)
         rows.append(fmt(f"batch 32, cfg {w:g}", t, 32))
+    t = median_time(lambda: t2m(cond1, 4.0, precision="bf16"), rep1)
+    rows.append(fmt("bf16: batch 1, cfg 4, text encoding excluded", t, 1))
+    for w in (1.0, 4.0):
+        t = median_time(lambda w=w: t2m(cond32, w, precision="bf16"), rep32)
+        rows.append(fmt(f"bf16: batch 32, cfg {w:g}", t, 32))
+    greedy = [t2m(cond32, 4.0, precision=p, temperature=0.0) for p in ("fp32", "bf16")]
+    agree = sum(int((a == b).sum()) for a, b in zip(*greedy, strict=True)) / sum(
+        a.numel() for a in greedy[0])
     names = [f.name for f in dataclasses.fields(Speedups)]
     variants = [("all speed-ups off", NO_SPEEDUPS), ("all on", Speedups())] + [
         (f"all on but {n}", dataclasses.replace(Speedups(), **{n: False})) for n in names]
@@ -171,6 +182,7 @@ def main() -> None:
           f"without the attention scores/values), FlopCounterMode {fc / 1e9:.3f} G; "
           f"per sample cfg 1: {k * fl / 1e9:.2f} G, cfg 4: "
           f"{2 * k * fl / 1e9:.2f} G")
+    print(f"bf16 vs fp32, greedy (temperature 0), cfg 4: {100 * agree:.1f}% of ids equal")
     uptime = subprocess.run(["uptime"], capture_output=True, text=True).stdout.strip()
     print(f"load: {uptime}\n")
     print_table(f"t2m sampling, {FRAMES} frames, K = {k} (median of {rep1} runs at batch 1, "

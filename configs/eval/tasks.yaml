@@ -33,6 +33,9 @@ batch: 32                   # t2m generation batch
 steps: 5                    # K sampling iterations (t2m, control, inpainting)
 cfg_scale: 4.0              # classifier-free guidance (1 = none)
 temperature: 1.0
+precision: fp32             # fp32 | bf16 (msq.sampling.PRECISIONS)
+control_heading: travel     # msq.tasks.control heading= (travel | none)
+control_root: trajectory    # msq.tasks.control root= (trajectory | generated)
 edit_steps: 1               # the paper predicts an edit in one iteration
 edit_cfg: 1.0
 seed: 0

@@ -15,3 +15,5 @@ commit_weight: 0.1       # weight of the two latent terms of Eq. 1
 partial_weight: 0.0      # > 0: D(f_s) must reconstruct scale s's channels, for each s < S
 velocity_weight: 0.0     # > 0: L1 on frame-to-frame feature differences
 root_weight: 1.0         # weight of the pelvis-owned channels in rec (h3d263: root velocities, height)
+drift_weight: 0.0        # > 0: L1 on the running sum over time of the error in the channels decode
+                         # integrates (h3d263: yaw and xz root velocities; radians and metres)

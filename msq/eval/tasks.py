@@ -59,6 +59,9 @@ class TasksEvalConfig:
     steps: int = 5
     cfg_scale: float = 4.0
     temperature: float = 1.0
+    precision: str = "fp32"
+    control_heading: str = "travel"
+    control_root: str = "trajectory"
     edit_steps: int = 1
     edit_cfg: float = 1.0
     seed: int = 0
@@ -97,6 +100,14 @@ def check_config(cfg: TasksEvalConfig) -> None:
         v = getattr(cfg, key)
         if v is not None and v < 2:
             raise ConfigError(f"{key}={v}: expected at least 2 (FID needs 2 motions) or null")
+    from msq.sampling import PRECISIONS
+    from msq.tasks.control import HEADINGS, ROOTS
+
+    for key, value, allowed in (("precision", cfg.precision, PRECISIONS),
+                                ("control_heading", cfg.control_heading, HEADINGS),
+                                ("control_root", cfg.control_root, ROOTS)):
+        if value not in allowed:
+            raise ConfigError(f"{key}={value!r}: expected one of {list(allowed)}")
     if cfg.mm_texts < 1 or cfg.mm_gens < 2:
         raise ConfigError(f"mm_texts={cfg.mm_texts} mm_gens={cfg.mm_gens}: MultiModality needs "
                           "at least 1 text and 2 generations")
@@ -156,7 +167,8 @@ def _generate(gen, texts: list[str], frames: list[int], cfg: TasksEvalConfig, se
     for a in range(0, len(texts), cfg.batch):
         ids, fr = generate_ids(gen, texts[a:a + cfg.batch], frames[a:a + cfg.batch],
                                steps=cfg.steps, temperature=cfg.temperature,
-                               cfg_scale=cfg.cfg_scale, seed=seed * 100_003 + a)
+                               cfg_scale=cfg.cfg_scale, seed=seed * 100_003 + a,
+                               precision=cfg.precision)
         out += [f.numpy() for f in decode_features(gen, ids, fr)]
         bar.update(len(fr))
     return out
@@ -213,19 +225,24 @@ def control_section(gen, ev, held: HeldOut, cfg: TasksEvalConfig) -> dict[str, A
     n = len(held.texts)
     bar, runs = _bar(cfg.task_runs * n, "control", cfg.progress), []
     for r in range(cfg.task_runs):
-        joints, errs = [], []
+        joints, errs, generated = [], [], []
         for i in range(n):
             motion, err = control(gen, held.joints[i][:, 0], held.texts[i], steps=cfg.steps,
                                   temperature=cfg.temperature, cfg_scale=cfg.cfg_scale,
-                                  seed=(cfg.seed + r) * 100_003 + i)
+                                  seed=(cfg.seed + r) * 100_003 + i,
+                                  precision=cfg.precision, heading=cfg.control_heading,
+                                  root=cfg.control_root)
             joints.append(motion.joints)
             errs.append(err)
+            generated.append(motion.meta["generated_pelvis_error_cm"])
             bar.update()
         row = _score_outputs(ev, joints, held.texts, held, cfg, cfg.seed + r)
         row["pelvis_error_cm"] = float(np.mean(errs))
+        row["generated_pelvis_error_cm"] = float(np.mean(generated))
         runs.append(row)
     bar.close()
-    return {"rows": {"ours": _over_runs(runs)}, "n": n, "runs": cfg.task_runs}
+    return {"rows": {"ours": _over_runs(runs)}, "n": n, "runs": cfg.task_runs,
+            "heading": cfg.control_heading, "root": cfg.control_root}
 
 
 def inpaint_section(gen, ev, held: HeldOut, cfg: TasksEvalConfig) -> dict[str, Any]:
@@ -246,7 +263,8 @@ def inpaint_section(gen, ev, held: HeldOut, cfg: TasksEvalConfig) -> dict[str, A
                 try:
                     motion, err = inpaint(gen, src, mode, text=held.texts[i], steps=cfg.steps,
                                           temperature=cfg.temperature, cfg_scale=cfg.cfg_scale,
-                                          seed=(cfg.seed + r) * 100_003 + i)
+                                          seed=(cfg.seed + r) * 100_003 + i,
+                                          precision=cfg.precision)
                 except TaskError:
                     skip += 1
                 else:
@@ -298,7 +316,8 @@ def edit_section(gen_edit, ev, cfg: TasksEvalConfig) -> dict[str, Any]:
         for i, (s, t) in enumerate(zip(src, texts, strict=True)):
             out.append(edit(gen_edit, Motion(s, fps), t, steps=cfg.edit_steps,
                             temperature=cfg.temperature, cfg_scale=cfg.edit_cfg,
-                            seed=(cfg.seed + r) * 100_003 + i).joints)
+                            seed=(cfg.seed + r) * 100_003 + i,
+                            precision=cfg.precision).joints)
             bar.update()
         runs.append(_retrieval(embed(out), tgt_emb, src_emb, cfg.repeats, cfg.seed + r))
     bar.close()
@@ -324,7 +343,8 @@ def section_settings(cfg: TasksEvalConfig, name: str) -> dict[str, Any]:
     """The settings a section's figures depend on: a stored section is reused only when these
     are unchanged."""
     common = dict(evaluator=cfg.evaluator, evaluator_stamp=_stamp(cfg.evaluator),
-                  repeats=cfg.repeats, seed=cfg.seed, temperature=cfg.temperature)
+                  repeats=cfg.repeats, seed=cfg.seed, temperature=cfg.temperature,
+                  precision=cfg.precision)
     if name == "edit":
         return dict(common, edit_checkpoint=cfg.edit_checkpoint,
                     edit_stamp=_stamp(cfg.edit_checkpoint), edits_heldout=cfg.edits_heldout,
@@ -335,6 +355,8 @@ def section_settings(cfg: TasksEvalConfig, name: str) -> dict[str, Any]:
                   steps=cfg.steps, cfg_scale=cfg.cfg_scale)
     if name == "t2m":
         return dict(common, runs=cfg.runs, mm_texts=cfg.mm_texts, mm_gens=cfg.mm_gens)
+    if name == "control":
+        common.update(control_heading=cfg.control_heading, control_root=cfg.control_root)
     return dict(common, task_limit=cfg.task_limit, task_runs=cfg.task_runs)
 
 

@@ -70,12 +70,17 @@ def _t2m(sec: dict[str, Any]) -> list[str]:
 
 def _control(sec: dict[str, Any]) -> list[str]:
     row = sec["rows"]["ours"]
-    cols = [("pelvis_error_cm", 1), *R_KEYS, ("fid", 3), ("foot_skating", 3)]
-    lines = _table(["Method", "Pelvis error (cm) ↓", "R@1 ↑", "R@2 ↑", "R@3 ↑", "FID ↓",
-                    "Foot skating ↓"], [["MSQ control (ours)"] + [fmt(row.get(k), d)
-                                                                  for k, d in cols]])
+    cols = [("pelvis_error_cm", 1), ("generated_pelvis_error_cm", 1), *R_KEYS, ("fid", 3),
+            ("foot_skating", 3)]
+    lines = _table(["Method", "Pelvis error (cm) ↓", "Tokens alone (cm) ↓", "R@1 ↑", "R@2 ↑",
+                    "R@3 ↑", "FID ↓", "Foot skating ↓"],
+                   [["MSQ control (ours)"] + [fmt(row.get(k), d) for k, d in cols]])
     lines.append(f"{sec['n']} held-out windows, each with its own pelvis trajectory and "
-                 f"caption, {sec['runs']} run(s).")
+                 f"caption, {sec['runs']} run(s), heading={sec.get('heading', 'travel')}, "
+                 f"root={sec.get('root', 'trajectory')}. Pelvis error: the output's (with "
+                 "root=trajectory the asked heading and ground path are written back, so what "
+                 "is left is the generated pelvis height); tokens alone: the root the generated "
+                 "tokens decode to, the model's own figure.")
     return lines
 
 

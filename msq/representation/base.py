@@ -18,6 +18,9 @@ class Representation(ABC):
 
     name: str
     dim: int
+    # channels `decode` sums over time (h3d263: yaw and planar root velocities), where a small
+    # per-frame bias becomes a drift that grows with the length of the motion
+    integrated_channels: tuple[int, ...] = ()
 
     @property
     @abstractmethod

@@ -177,6 +177,7 @@ class H3D263(Representation):
 
     name = "h3d263"
     dim = 263
+    integrated_channels = (0, 1, 2)  # recover_root integrates the yaw and xz velocities
 
     def __init__(self, fps: float = 20.0, contact_threshold_20fps: float = 0.002) -> None:
         self.fps = float(fps)

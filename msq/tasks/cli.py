@@ -33,6 +33,12 @@ class SamplingConfig:
     temperature: float = 1.0
     top_k: int | None = None
     seed: int = 0
+    precision: str = "fp32"                  # fp32 | bf16 (autocast; faster, not bit-exact)
+
+    def sampling(self) -> dict:
+        """The keyword arguments every task function takes for its sampler."""
+        return {"steps": self.steps, "temperature": self.temperature, "top_k": self.top_k,
+                "cfg_scale": self.cfg, "seed": self.seed, "precision": self.precision}
 
 
 @dataclass
@@ -47,6 +53,8 @@ class ControlConfig(SamplingConfig):
     trajectory: str = "???"     # .npy (T, 3) pelvis positions, metres, z-up, 20 fps
     text: str | None = None
     length: int | None = None   # frames >= T (padding beyond the trajectory); None = T
+    heading: str = "travel"     # travel (root faces where the pelvis goes) | none (root rotation 0)
+    root: str = "trajectory"    # trajectory (pelvis follows exactly) | generated (decoded root)
 
 
 @dataclass
@@ -154,9 +162,7 @@ def generate_main(overrides: list[str]) -> None:
         raise TaskError(f"num={cfg.num}: expected at least 1 sample")
     outputs = _check_outputs(cfg.out, cfg.video, cfg.num)
     gen = _load(cfg)
-    motions = generate(gen, [cfg.text] * cfg.num, cfg.length, steps=cfg.steps,
-                       temperature=cfg.temperature, top_k=cfg.top_k, cfg_scale=cfg.cfg,
-                       seed=cfg.seed)
+    motions = generate(gen, [cfg.text] * cfg.num, cfg.length, **cfg.sampling())
     for motion, (out, vid) in zip(motions, outputs, strict=True):
         where = _write(motion, out, vid)
         print(f"generate {cfg.text!r}: {motion.num_frames} frames at {motion.fps:g} fps "
@@ -175,13 +181,13 @@ def control_main(overrides: list[str]) -> None:
         raise TaskError(f"trajectory={path}: expected a .npy file of (T, 3) pelvis positions")
     traj = np.load(path, allow_pickle=False)
     gen = _load(cfg)
-    motion, err = control(gen, traj, cfg.text, length=cfg.length, steps=cfg.steps,
-                          temperature=cfg.temperature, top_k=cfg.top_k, cfg_scale=cfg.cfg,
-                          seed=cfg.seed)
+    motion, err = control(gen, traj, cfg.text, length=cfg.length, heading=cfg.heading,
+                          root=cfg.root, **cfg.sampling())
     motion.meta["trajectory"] = str(path)
     where = _write(motion, out, vid)
     print(f"control {path.name}: {motion.num_frames} frames, mean pelvis error {err:.1f} cm "
-          f"-> {where}")
+          f"(root={cfg.root}; the tokens alone: "
+          f"{motion.meta['generated_pelvis_error_cm']:.1f} cm) -> {where}")
 
 
 def inpaint_main(overrides: list[str]) -> None:
@@ -193,9 +199,8 @@ def inpaint_main(overrides: list[str]) -> None:
     ((out, vid),) = _check_outputs(cfg.out, cfg.video)
     gen = _load(cfg)
     source = read_source(cfg.source, cfg.fps, gen.tokenizer.fps)
-    motion, err = inpaint(gen, source, cfg.mode, text=cfg.text, keep=cfg.keep, steps=cfg.steps,
-                          temperature=cfg.temperature, top_k=cfg.top_k, cfg_scale=cfg.cfg,
-                          seed=cfg.seed)
+    motion, err = inpaint(gen, source, cfg.mode, text=cfg.text, keep=cfg.keep,
+                          **cfg.sampling())
     motion.meta["source"] = cfg.source
     where = _write(motion, out, vid)
     print(f"inpaint {cfg.mode} of {cfg.source}: {motion.num_frames} frames, fixed tokens per "
@@ -210,8 +215,7 @@ def edit_main(overrides: list[str]) -> None:
     gen = _load(cfg)
     check_edit_bundle(gen)
     source = read_source(cfg.source, cfg.fps, gen.tokenizer.fps)
-    motion = edit(gen, source, cfg.text, steps=cfg.steps, temperature=cfg.temperature,
-                  top_k=cfg.top_k, cfg_scale=cfg.cfg, seed=cfg.seed)
+    motion = edit(gen, source, cfg.text, **cfg.sampling())
     motion.meta["source"] = cfg.source
     where = _write(motion, out, vid)
     print(f"edit {cfg.source} with {cfg.text!r}: {motion.num_frames} frames -> {where}")

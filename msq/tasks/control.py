@@ -11,8 +11,23 @@ Alignment: h3d263 motions start at the origin facing +y (z-up world). The asked 
 moved the same way: translated so its first point's xy is the origin (its height is kept: z is
 the pelvis height above the floor), and turned about z so its initial direction of travel (the
 first point more than `HEADING_MIN_M` away horizontally) is +y; a trajectory that never moves
-that far keeps its heading. Root rotation is 0 throughout (the features cannot know where the
-body faces; the model's other scales decide). The generated motion is put back into the asked
+that far keeps its heading.
+
+Heading (`heading=`): "travel" (default) turns the root to face the direction of travel
+(horizontal velocity, held while the pelvis moves slower than `HEADING_MIN_SPEED_MS`, smoothed
+over `HEADING_SMOOTH_FRAMES`), the way people walk, so the fixed pelvis tokens describe a motion
+like those the tokenizer was trained on; "none" keeps root rotation 0 throughout (a body that
+slides sideways round a curve) and leaves where it faces to the other scales.
+
+Root (`root=`): the decoder reads all scales, and the generated scales 2-6 move the decoded root
+too, so the pelvis drifts from the fixed scale-1 tokens (on 30 held-out windows with the shipped
+bundle: 38.9 cm mean error with heading none, 42.3 cm with travel). "trajectory" (default)
+writes the asked heading and horizontal velocity back into the decoded features before the
+joints are recovered: the pelvis then follows the trajectory's ground path exactly and the
+generated body (pose and height: h3d263 stores every joint's height absolutely, so the pelvis
+height alone cannot be moved without stretching the body) is carried along it; "generated"
+keeps the decoded root. Both errors
+are in the motion's meta. The generated motion is put back into the asked
 frame by the inverse transform and the pelvis error is measured there, over the T asked frames.
 """
 
@@ -25,6 +40,7 @@ import torch
 
 from msq.axes import zup_to_yup
 from msq.motion import Motion
+from msq.rotation import qinv, qmul, qrot, qyaw
 from msq.sampling import sample
 from msq.tasks.common import (
     TaskError,
@@ -42,6 +58,13 @@ if TYPE_CHECKING:
     from msq.transformer_io import Generator
 
 HEADING_MIN_M = 0.05     # travel (m) that defines the trajectory's initial heading
+HEADING_MIN_SPEED_MS = 0.3   # slower than this the facing direction is held, not re-estimated
+HEADING_SMOOTH_FRAMES = 5    # moving-average window of the unwrapped facing angle
+HEADINGS = ("travel", "none")
+ROOTS = ("generated", "trajectory")
+# the root channels written back: yaw and xz velocity. Not the height (channel 3): h3d263 stores
+# the other joints' heights absolutely, so a new pelvis height alone would stretch the body
+ROOT_CHANNELS = [0, 1, 2]
 MAX_SPEED_MS = 10.0      # faster than any human: the units are probably not metres
 MAX_SPAN_M = 100.0       # larger than any capture volume
 
@@ -89,30 +112,63 @@ def rotate_z(points: np.ndarray, yaw: float) -> np.ndarray:
     return out
 
 
-def trajectory_features(traj_canon: np.ndarray, mean: np.ndarray, frames: int) -> np.ndarray:
+def travel_facing(p_yup: np.ndarray, fps: float) -> np.ndarray:
+    """Canonical y-up pelvis points `(N, 3)` -> facing quaternions `(N, 4)` (world -> facing, as
+    h3d263's `facing_quat`) that turn +z onto the direction of travel. Frame 0 faces +z (the
+    canonical start); while the pelvis is slower than HEADING_MIN_SPEED_MS the last direction
+    is held."""
+    step = np.diff(p_yup[:, [0, 2]], axis=0)                         # (N-1, 2) x, z
+    moving = np.linalg.norm(step, axis=1) * fps > HEADING_MIN_SPEED_MS
+    direction = np.arctan2(step[:, 0], step[:, 1])                    # from +z towards +x
+    full, cur = np.zeros(len(p_yup)), 0.0
+    for i in range(len(step)):
+        if moving[i]:  # the equivalent of the new direction nearest the current one (unwrap)
+            cur += (direction[i] - cur + np.pi) % (2 * np.pi) - np.pi
+        full[i + 1] = cur
+    k = min(HEADING_SMOOTH_FRAMES, len(full))
+    if k > 1:
+        padded = np.concatenate([np.full(k // 2, full[0]), full, np.full(k - 1 - k // 2,
+                                                                         full[-1])])
+        full = np.convolve(padded, np.ones(k) / k, mode="valid")
+    full[0] = 0.0  # h3d263 decodes every motion as starting with zero heading
+    return qyaw(-full)
+
+
+def trajectory_features(traj_canon: np.ndarray, mean: np.ndarray, frames: int,
+                        heading: str = "travel", fps: float = 20.0) -> np.ndarray:
     """Canonical z-up pelvis trajectory `(T, 3)` -> raw h3d263 features `(frames, 263)`: pelvis
-    channels from the trajectory on the first T frames, the mean everywhere else."""
+    channels from the trajectory on the first T frames (the root turned as `heading` says, see
+    the module doc), the mean everywhere else. The channels follow h3d263's own formulas
+    (`features_from_positions`), so decoding gives the trajectory back."""
+    if heading not in HEADINGS:
+        raise TaskError(f"heading={heading!r}: expected one of {list(HEADINGS)}")
     t = len(traj_canon)
     p = zup_to_yup(traj_canon)
     p = np.concatenate([p, p[-1:] + (p[-1:] - p[-2:-1])])   # one more point for the last velocity
-    vel = np.diff(p, axis=0)                                  # (T, 3) y-up, facing = +z
+    vel = np.diff(p, axis=0)                                  # (T, 3) y-up world
+    rot = travel_facing(p, fps) if heading == "travel" else qyaw(np.zeros(len(p)))
+    dq = qmul(rot[1:], qinv(rot[:-1]))
     feats = np.tile(np.asarray(mean, dtype=np.float64), (frames, 1))
-    feats[:t, 0] = 0.0
-    feats[:t, 1] = vel[:, 0]
-    feats[:t, 2] = vel[:, 2]
+    feats[:t, 0] = np.arcsin(np.clip(dq[:, 2], -1.0, 1.0))
+    feats[:t, 1:3] = qrot(rot[1:], vel)[:, [0, 2]]
     feats[:t, 3] = p[:t, 1]
-    feats[:t, 193:196] = vel
+    feats[:t, 193:196] = qrot(rot[:-1], vel)
     return feats.astype(np.float32)
 
 
 def control(gen: Generator, trajectory: Any, text: str | None = None, *,
             length: int | None = None, steps: int = 5, temperature: float = 1.0,
-            top_k: int | None = None, cfg_scale: float = 1.0, seed: int | None = 0
+            top_k: int | None = None, cfg_scale: float = 1.0, seed: int | None = 0,
+            precision: str = "fp32", heading: str = "travel", root: str = "trajectory"
             ) -> tuple[Motion, float]:
     """Generate a motion whose pelvis follows `trajectory` `(T, 3)` (metres, z-up, tokenizer
     fps). `length` frames >= T (None = T). Returns (Motion in the asked frame, mean pelvis
-    error in cm over the T asked frames). See the module doc for the alignment."""
+    error in cm over the T asked frames); `meta["generated_pelvis_error_cm"]` is the error of
+    the root the tokens alone decode to. See the module doc for the alignment, `heading` and
+    `root`."""
     check_bundle(gen)
+    if root not in ROOTS:
+        raise TaskError(f"root={root!r}: expected one of {list(ROOTS)}")
     if gen.tokenizer.config.representation != "h3d263":
         raise TaskError("trajectory control needs an h3d263 tokenizer, got "
                         f"{gen.tokenizer.config.representation!r}")
@@ -124,7 +180,8 @@ def control(gen: Generator, trajectory: Any, text: str | None = None, *,
         raise TaskError(f"length={frames} is shorter than the trajectory ({t} frames)")
     origin, yaw = canonical_transform(traj)
     canon = rotate_z(traj - origin, yaw)
-    feats = trajectory_features(canon, gen.tokenizer.mean.cpu().numpy(), frames)
+    feats = trajectory_features(canon, gen.tokenizer.mean.cpu().numpy(), frames, heading,
+                                gen.tokenizer.fps)
     traj_ids = encode_ids(gen, feats)
     text = text_or_empty(text)
     cond = text_condition(gen, [text])[0] if text is not None else None
@@ -132,14 +189,24 @@ def control(gen: Generator, trajectory: Any, text: str | None = None, *,
     fixed_mask[0] = traj_ids[0] >= 0
     ids = sample(gen.transformer, cond, token_counts(gen, [frames]), steps,
                  temperature=temperature, top_k=top_k, cfg_scale=cfg_scale, seed=seed,
-                 fixed_ids=traj_ids, fixed_mask=fixed_mask)
+                 fixed_ids=traj_ids, fixed_mask=fixed_mask, precision=precision)
     ids = [i.cpu() for i in ids]
     out = decode_features(gen, ids, [frames])[0].numpy()
-    joints_canon = gen.tokenizer.representation.decode(out)
-    joints = rotate_z(joints_canon, -yaw) + origin
-    err_cm = float(np.linalg.norm(joints[:t, 0] - traj, axis=1).mean() * 100.0)
+    rep = gen.tokenizer.representation
+
+    def pelvis_error_cm(features: np.ndarray) -> tuple[np.ndarray, float]:
+        joints = rotate_z(rep.decode(features), -yaw) + origin
+        return joints, float(np.linalg.norm(joints[:t, 0] - traj, axis=1).mean() * 100.0)
+
+    joints, generated_cm = pelvis_error_cm(out)
+    err_cm = generated_cm
+    if root == "trajectory":  # the asked heading and ground path, the generated pose and height
+        out[:t, ROOT_CHANNELS] = feats[:t, ROOT_CHANNELS]
+        joints, err_cm = pelvis_error_cm(out)
     meta = {"task": "control", "trajectory_frames": t, "pelvis_error_cm": err_cm,
+            "generated_pelvis_error_cm": generated_cm,
             "yaw": yaw, "origin": origin.tolist(), "steps": steps, "seed": seed,
+            "heading": heading, "root": root,
             "scale1_ids": traj_ids[0][0].tolist()}
     meta["ids"] = ids_lists(ids)
     motion = Motion(joints=joints.astype(np.float32), fps=gen.tokenizer.fps, text=text or "",

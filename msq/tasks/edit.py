@@ -43,7 +43,8 @@ def source_motion(motion: Motion, fps: float) -> Motion:
 
 
 def edit(gen: Generator, motion: Motion, text: str, *, steps: int = 1, temperature: float = 1.0,
-         top_k: int | None = None, cfg_scale: float = 1.0, seed: int | None = 0) -> Motion:
+         top_k: int | None = None, cfg_scale: float = 1.0, seed: int | None = 0,
+         precision: str = "fp32") -> Motion:
     """Edit `motion` as `text` says. `steps` stays 1 (the paper's single iteration) unless a
     caller asks otherwise."""
     check_bundle(gen)
@@ -56,7 +57,8 @@ def edit(gen: Generator, motion: Motion, text: str, *, steps: int = 1, temperatu
     cond, _ = text_condition(gen, [text])
     cond.source = [i.to(device(gen)) for i in src_ids]
     ids = sample(gen.transformer, cond, token_counts(gen, [frames]), steps,
-                 temperature=temperature, top_k=top_k, cfg_scale=cfg_scale, seed=seed)
+                 temperature=temperature, top_k=top_k, cfg_scale=cfg_scale, seed=seed,
+                 precision=precision)
     ids = [i.cpu() for i in ids]
     meta = {"task": "edit", "steps": steps, "seed": seed, "resampled_from_fps": motion.fps
             if src is not motion else None, "source_ids": ids_lists(src_ids),

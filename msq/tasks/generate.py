@@ -56,7 +56,7 @@ def resolve_lengths(gen: Generator, n: int, lengths: int | Sequence[int] | None,
 def generate_ids(gen: Generator, texts: str | Sequence[str],
                  lengths: int | Sequence[int] | None = None, *, steps: int = 5,
                  temperature: float = 1.0, top_k: int | None = None, cfg_scale: float = 1.0,
-                 seed: int | None = 0, length_mode: str = "mode"
+                 seed: int | None = 0, length_mode: str = "mode", precision: str = "fp32"
                  ) -> tuple[list[Tensor], list[int]]:
     """Texts -> (ids per scale (B, n_s_max), frames per sample)."""
     check_bundle(gen)
@@ -64,26 +64,29 @@ def generate_ids(gen: Generator, texts: str | Sequence[str],
     cond, sentence = text_condition(gen, items)
     frames = resolve_lengths(gen, len(items), lengths, sentence, length_mode, seed)
     ids = sample(gen.transformer, cond, token_counts(gen, frames), steps,
-                 temperature=temperature, top_k=top_k, cfg_scale=cfg_scale, seed=seed)
+                 temperature=temperature, top_k=top_k, cfg_scale=cfg_scale, seed=seed,
+                 precision=precision)
     return [i.cpu() for i in ids], frames
 
 
 def generate(gen: Generator, texts: str | Sequence[str],
              lengths: int | Sequence[int] | None = None, *, steps: int = 5,
              temperature: float = 1.0, top_k: int | None = None, cfg_scale: float = 1.0,
-             seed: int | None = 0, length_mode: str = "mode") -> list[Motion]:
+             seed: int | None = 0, length_mode: str = "mode", precision: str = "fp32"
+             ) -> list[Motion]:
     """Texts (one or a list) -> one Motion per text at the tokenizer's frame rate (20 fps for
     h3d263), in the representation's canonical frame (h3d263: starts at the origin, facing +y).
 
     lengths: frames per text (an int for all); None = the bundle's length estimator
-    (`length_mode` "mode" or "sample"). Each motion's ids per scale are in `meta["ids"]`.
+    (`length_mode` "mode" or "sample"). precision: "fp32" | "bf16" (msq.sampling.sample).
+    Each motion's ids per scale are in `meta["ids"]`.
     """
     items = as_texts(texts)
     ids, frames = generate_ids(gen, items, lengths, steps=steps, temperature=temperature,
                                top_k=top_k, cfg_scale=cfg_scale, seed=seed,
-                               length_mode=length_mode)
+                               length_mode=length_mode, precision=precision)
     feats = decode_features(gen, ids, frames)
     meta = {"task": "generate", "steps": steps, "temperature": temperature, "top_k": top_k,
-            "cfg_scale": cfg_scale, "seed": seed}
+            "cfg_scale": cfg_scale, "seed": seed, "precision": precision}
     return [to_motion(gen, f, t, dict(meta, frames=n, ids=ids_lists(ids, b)))
             for b, (f, t, n) in enumerate(zip(feats, items, frames, strict=True))]

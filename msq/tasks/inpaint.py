@@ -124,8 +124,8 @@ def _root_relative(joints: np.ndarray) -> np.ndarray:
 
 def inpaint(gen: Generator, motion: Motion, mode: str, *, text: str | None = None,
             keep: float | None = None, steps: int = 5, temperature: float = 1.0,
-            top_k: int | None = None, cfg_scale: float = 1.0, seed: int | None = 0
-            ) -> tuple[Motion, float]:
+            top_k: int | None = None, cfg_scale: float = 1.0, seed: int | None = 0,
+            precision: str = "fp32") -> tuple[Motion, float]:
     """Regenerate the part of `motion` (at the tokenizer's fps) that `mode` does not keep.
     Returns (Motion in the representation's canonical frame, error in mm of the kept part
     against the source's canonical joints: MPJPE over kept frames for temporal modes, over the
@@ -159,7 +159,7 @@ def inpaint(gen: Generator, motion: Motion, mode: str, *, text: str | None = Non
     cond = text_condition(gen, [text])[0] if text is not None else None
     ids = sample(gen.transformer, cond, token_counts(gen, [frames]), steps,
                  temperature=temperature, top_k=top_k, cfg_scale=cfg_scale, seed=seed,
-                 fixed_ids=src_ids, fixed_mask=fixed)
+                 fixed_ids=src_ids, fixed_mask=fixed, precision=precision)
     ids = [i.cpu() for i in ids]
     joints = rep.decode(decode_features(gen, ids, [frames])[0].numpy())
     ref = rep.decode(feats)
@@ -176,8 +176,8 @@ def inpaint(gen: Generator, motion: Motion, mode: str, *, text: str | None = Non
 
 def reharmonise(gen: Generator, ids: Sequence[Tensor], regenerate: Sequence[Tensor], *,
                 text: str | None = None, steps: int = 5, temperature: float = 1.0,
-                top_k: int | None = None, cfg_scale: float = 1.0, seed: int | None = 0
-                ) -> list[Tensor]:
+                top_k: int | None = None, cfg_scale: float = 1.0, seed: int | None = 0,
+                precision: str = "fp32") -> list[Tensor]:
     """Composed ids per scale `(n_s,)` or `(1, n_s)`; `regenerate` per scale bool of the same
     shape (True = re-mask and let the transformer redraw it, with everything else fixed) ->
     new ids per scale `(1, n_s)`. See msq.compose.seam_mask / boundary_mask for the masks."""
@@ -195,5 +195,5 @@ def reharmonise(gen: Generator, ids: Sequence[Tensor], regenerate: Sequence[Tens
     counts = torch.stack([r.sum(1) for r in real], 1)
     out = sample(gen.transformer, cond, counts, steps, temperature=temperature, top_k=top_k,
                  cfg_scale=cfg_scale, seed=seed, fixed_ids=[i.clamp_min(0) for i in ids],
-                 fixed_mask=fixed)
+                 fixed_mask=fixed, precision=precision)
     return [o.cpu() for o in out]

@@ -162,3 +162,46 @@ def test_guided_logits_batched_equal_separate() -> None:
     for x, y, p in zip(a, b, plain, strict=True):
         assert torch.allclose(x, y, atol=1e-5, rtol=1e-5)
         assert not torch.allclose(x, p, atol=1e-3)  # guidance does change the logits
+
+
+def test_bf16_precision_runs_the_transformer_in_bfloat16() -> None:
+    """precision="bf16" autocasts the transformer (its feed-forward output is bfloat16, the
+    fp32 path's is float32), keeps fixed tokens and gives valid ids; an unknown name is an
+    error that lists the choices."""
+    model = tiny()
+    seen: list[torch.dtype] = []
+    hook = model.blocks[0].ff.register_forward_hook(lambda m, i, o: seen.append(o.dtype))
+    lengths = torch.tensor([[3, 5, 6]])
+    fixed_ids = [torch.full((1, n), 2) for n in (3, 5, 6)]
+    fixed_mask = [torch.ones(1, 3, dtype=torch.bool)] + [torch.zeros(1, n, dtype=torch.bool)
+                                                          for n in (5, 6)]
+    try:
+        for precision, dtype in (("fp32", torch.float32), ("bf16", torch.bfloat16)):
+            seen.clear()
+            out = sample(model, text(1), lengths, steps=3, cfg_scale=2.0, seed=0,
+                         fixed_ids=fixed_ids, fixed_mask=fixed_mask, precision=precision)
+            assert seen and set(seen) == {dtype}, precision
+            assert torch.equal(out[0], fixed_ids[0])
+            assert all(bool(((o >= 0) & (o < k)).all()) for o, k in zip(out, SIZES, strict=True))
+    finally:
+        hook.remove()
+    with pytest.raises(ValueError, match=r"precision must be one of \['fp32', 'bf16'\]"):
+        sample(model, text(1), lengths, precision="fp16")
+
+
+def test_bf16_mostly_agrees_with_fp32_on_the_shipped_model() -> None:
+    """On the shipped text-to-motion bundle and a real prompt, greedy bf16 decoding picks the
+    fp32 path's code for most tokens (measured 393 of 420, 93.6%, with the shipped bundle; a
+    random id would agree 0.1% of the time): the speed-up keeps the model's output."""
+    from msq.config import REPO_ROOT
+    from msq.tasks import generate_ids
+    from msq.transformer_io import load_generator
+
+    gen = load_generator(REPO_ROOT / "checkpoints" / "msq-t2m")
+    texts = ["a person walks forward and sits down on a chair", "a person walks in a circle"]
+    kw = dict(cfg_scale=4.0, temperature=0.0, seed=0)
+    a, _ = generate_ids(gen, texts, [196, 196], **kw)
+    b, _ = generate_ids(gen, texts, [196, 196], precision="bf16", **kw)
+    real = sum(int((x >= 0).sum()) for x in a)
+    same = sum(int(((x == y) & (x >= 0)).sum()) for x, y in zip(a, b, strict=True))
+    assert same / real > 0.9, same / real

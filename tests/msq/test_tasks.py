@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 import torch
 
+from msq.axes import zup_to_yup
 from msq.tasks import TaskError, control, edit, generate, generate_ids, inpaint
 from msq.tasks.common import decode_features, encode_ids, motion_features, text_encoder
 from msq.tasks.control import canonical_transform, rotate_z, trajectory_features
@@ -84,6 +85,36 @@ def test_trajectory_features_decode_to_the_trajectory(gen):
     np.testing.assert_allclose(rotate_z(pelvis, -yaw) + origin, traj, atol=1e-5)
 
 
+def test_travel_heading_faces_where_the_pelvis_goes(gen):
+    """heading="travel" turns the root along a circular walk (1.2 m/s): the decoded facing
+    frame has the direction of travel within 3 degrees of +z (forward) on every frame after
+    the smoothing window, the pelvis still decodes to the trajectory, and "none" keeps root
+    rotation 0 (the body would slide sideways)."""
+    from msq.representation.h3d263 import recover_root
+    from msq.rotation import qrot
+
+    t = np.arange(120) / 20.0
+    traj = np.stack([2 * np.cos(0.6 * t), 2 * np.sin(0.6 * t), 0.9 + 0 * t], 1)
+    origin, yaw = canonical_transform(traj)
+    canon = rotate_z(traj - origin, yaw)
+    mean = gen.tokenizer.mean.numpy()
+    feats = trajectory_features(canon, mean, 120, "travel", 20.0)
+    quat, pos = recover_root(feats.astype(np.float64))
+    p = zup_to_yup(canon)
+    np.testing.assert_allclose(pos, p, atol=1e-5)
+    travel = np.diff(p, axis=0) * np.array([1.0, 0.0, 1.0])
+    fwd = qrot(quat[:-1], travel / np.linalg.norm(travel, axis=1, keepdims=True))
+    angle = np.degrees(np.arctan2(fwd[:, 0], fwd[:, 2]))
+    assert np.abs(angle[5:]).max() < 3.0, np.abs(angle[5:]).max()
+    # channel 0 holds half-angles: the root turns 0.6 rad/s x 5.95 s = 204.6 degrees in all
+    assert 195.0 < abs(np.degrees(2 * feats[:120, 0].sum())) < 206.0
+    still = trajectory_features(canon, mean, 120, "none", 20.0)
+    assert np.all(still[:, 0] == 0.0)
+    np.testing.assert_allclose(recover_root(still.astype(np.float64))[1], p, atol=1e-5)
+    with pytest.raises(TaskError, match=r"heading='sideways': expected one of \['travel'"):
+        trajectory_features(canon, mean, 120, "sideways")
+
+
 def test_control_fixes_the_trajectory_tokens(gen):
     t = np.arange(48) / 20.0
     traj = np.stack([1.0 + 1.2 * t, 2.0 + 0.3 * t, np.full_like(t, 0.9)], 1)
@@ -96,7 +127,25 @@ def test_control_fixes_the_trajectory_tokens(gen):
     assert motion.num_frames == 48 and motion.fps == 20.0
     # the error is measured in the asked frame, on the returned motion
     assert err == pytest.approx(np.linalg.norm(motion.joints[:, 0] - traj, axis=1).mean() * 100,
-                                rel=1e-4)
+                                rel=1e-4, abs=1e-3)
+    # root="trajectory" (default) writes the asked heading and ground path back: the pelvis
+    # follows the path in x, y to float precision and only its (generated) height differs,
+    # while the random model's tokens alone decode to a root far from it
+    xy = np.linalg.norm(motion.joints[:, 0, :2] - traj[:, :2], axis=1)
+    assert xy.max() < 1e-4 and motion.meta["generated_pelvis_error_cm"] > 5.0
+    assert err == pytest.approx(np.abs(motion.joints[:, 0, 2] - traj[:, 2]).mean() * 100,
+                                rel=1e-3, abs=1e-3)
+    kept, err_kept = control(gen, traj, "a person walks", seed=1, root="generated")
+    assert kept.meta["ids"] == motion.meta["ids"]                     # the same sample
+    assert err_kept == pytest.approx(motion.meta["generated_pelvis_error_cm"], rel=1e-6)
+    assert err_kept == pytest.approx(
+        np.linalg.norm(kept.joints[:, 0] - traj, axis=1).mean() * 100, rel=1e-4)
+    # the pose about the root is the generated one in both (same local joints, frame 10)
+    local = [m.joints[10] - m.joints[10, :1] for m in (motion, kept)]
+    assert np.linalg.norm(local[0], axis=1).sum() == pytest.approx(
+        np.linalg.norm(local[1], axis=1).sum(), rel=1e-4)
+    with pytest.raises(TaskError, match=r"root='pelvis': expected one of \['generated'"):
+        control(gen, traj, root="pelvis")
 
 
 @pytest.mark.parametrize("traj, message", [

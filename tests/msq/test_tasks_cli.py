@@ -60,6 +60,10 @@ def test_generate_writes_npz_and_mp4(bundles, tmp_path, capsys):
     assert msq_main(["generate", "text=a person runs", f"out={tmp_path / 'n.npz'}", "num=2",
                      f"checkpoint={bundles[0]}", "steps=1"]) == 0
     assert (tmp_path / "n_0.npz").is_file() and (tmp_path / "n_1.npz").is_file()
+    # precision=bf16 reaches the sampler and is recorded with the motion
+    assert msq_main(["generate", "text=a person runs", "length=32", f"out={tmp_path / 'b.npz'}",
+                     f"checkpoint={bundles[0]}", "steps=2", "precision=bf16"]) == 0
+    assert Motion.load(tmp_path / "b.npz").meta["precision"] == "bf16"
 
 
 @pytest.mark.parametrize("args, message", [
@@ -67,6 +71,7 @@ def test_generate_writes_npz_and_mp4(bundles, tmp_path, capsys):
     (["text=walk", "length=400"], "length=400 frames: the model supports"),
     (["text=walk", "length=32", "text_model=NOTMODEL"], "is not a transformers model"),
     (["text=walk", "length=32", "video=x.gif"], "expected a .mp4 file name"),
+    (["text=walk", "length=32", "precision=fp16"], "precision must be one of ['fp32', 'bf16']"),
 ])
 def test_generate_errors_leave_no_output(bundles, tmp_path, capsys, args, message):
     if "text_model=NOTMODEL" in args:

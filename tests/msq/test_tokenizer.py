@@ -227,6 +227,37 @@ def test_root_weight_scales_only_the_pelvis_channels():
     assert "channel_weight" not in heavy.state_dict()
 
 
+def test_drift_term_is_the_running_sum_of_the_integrated_channels_error():
+    """h3d263 decodes the heading and the root position by summing channels 0-2 over time, so a
+    constant per-frame bias costs more the longer the window while an alternating error of the
+    same size cancels: the drift term is their running sum's mean |.| in raw units, by hand."""
+    model = MSQTokenizer(**SMALL, drift_weight=1.0)
+    assert model.representation.integrated_channels == (0, 1, 2)
+    model.set_normalization(torch.zeros(263), torch.full((263,), 2.0))
+    t = 8
+    target = torch.zeros(1, t, 263)
+    frames = torch.ones(1, t, dtype=torch.bool)
+    bias = target.clone()
+    bias[..., 0] = 0.5                      # normalised 0.5 = 1.0 raw per frame on the yaw
+    alt = target.clone()
+    alt[..., 1] = 0.5 * (-1.0) ** torch.arange(t)  # +-1.0 raw on the x velocity
+    off_channel = target.clone()
+    off_channel[..., 4:] = 0.5              # not an integrated channel
+    # running sums 1, 2, ..., 8 on one of three channels: mean (36 / 8) / 3
+    assert model._drift(bias, target, frames).item() == pytest.approx(36 / 8 / 3)
+    # 1, 0, 1, 0, ...: mean (4 / 8) / 3
+    assert model._drift(alt, target, frames).item() == pytest.approx(4 / 8 / 3)
+    assert model._drift(off_channel, target, frames).item() == 0.0
+    half = frames.clone()
+    half[:, 4:] = False                     # padding adds nothing to the sums
+    assert model._drift(bias, target, half).item() == pytest.approx(10 / 4 / 3)
+    x, lengths = _batch([32, 20])
+    assert "drift" in model(x, lengths).losses
+    assert "drift" not in MSQTokenizer(**SMALL).eval()(x, lengths).losses
+    j66 = MSQTokenizer(**SMALL, representation="joints66", drift_weight=1.0)
+    assert "drift" not in j66(*_batch([32, 20], dim=66)).losses  # nothing integrated there
+
+
 # ---- config and checkpoints --------------------------------------------------------------------
 
 
