@@ -65,9 +65,10 @@ class Speedups:
 NO_SPEEDUPS = Speedups(False, False, False, False)
 
 # "bf16" runs the transformer under bfloat16 autocast: on CPUs with AVX512-BF16 or AMX (and on
-# GPUs) faster (1.3x at batch 1, 1.5x at batch 32 with guidance on a 2-core AMD EPYC, see
-# tools/bench_sampling.py); not exact (logits move by bf16 rounding, so some draws differ), which
-# is why it is a precision choice and not one of the exact `Speedups`
+# GPUs) faster for batches (batch 32 with guidance on a 2-core AMD EPYC: 1.4x on 2 threads, 1.5x
+# on 1; batch 1: 1.3x on 1 thread, slower on 2; tools/bench_sampling.py). Not exact (logits
+# move by bf16 rounding, so some draws differ), which is why it is a precision choice and not
+# one of the exact `Speedups`
 PRECISIONS = ("fp32", "bf16")
 
 

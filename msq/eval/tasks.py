@@ -70,6 +70,13 @@ class TasksEvalConfig:
     threads: int = 1
     progress: bool = True
 
+    def sampling(self, seed: int, edit: bool = False) -> dict[str, Any]:
+        """The sampler arguments of every task call (`edit`: the editing steps and guidance)."""
+        return {"steps": self.edit_steps if edit else self.steps,
+                "temperature": self.temperature,
+                "cfg_scale": self.edit_cfg if edit else self.cfg_scale, "seed": seed,
+                "precision": self.precision}
+
 
 def tasks_config(overrides: list[str]) -> TasksEvalConfig:
     return compose("eval/tasks", overrides, TasksEvalConfig)
@@ -166,9 +173,7 @@ def _generate(gen, texts: list[str], frames: list[int], cfg: TasksEvalConfig, se
     out: list[np.ndarray] = []
     for a in range(0, len(texts), cfg.batch):
         ids, fr = generate_ids(gen, texts[a:a + cfg.batch], frames[a:a + cfg.batch],
-                               steps=cfg.steps, temperature=cfg.temperature,
-                               cfg_scale=cfg.cfg_scale, seed=seed * 100_003 + a,
-                               precision=cfg.precision)
+                               **cfg.sampling(seed * 100_003 + a))
         out += [f.numpy() for f in decode_features(gen, ids, fr)]
         bar.update(len(fr))
     return out
@@ -227,11 +232,9 @@ def control_section(gen, ev, held: HeldOut, cfg: TasksEvalConfig) -> dict[str, A
     for r in range(cfg.task_runs):
         joints, errs, generated = [], [], []
         for i in range(n):
-            motion, err = control(gen, held.joints[i][:, 0], held.texts[i], steps=cfg.steps,
-                                  temperature=cfg.temperature, cfg_scale=cfg.cfg_scale,
-                                  seed=(cfg.seed + r) * 100_003 + i,
-                                  precision=cfg.precision, heading=cfg.control_heading,
-                                  root=cfg.control_root)
+            motion, err = control(gen, held.joints[i][:, 0], held.texts[i],
+                                  heading=cfg.control_heading, root=cfg.control_root,
+                                  **cfg.sampling((cfg.seed + r) * 100_003 + i))
             joints.append(motion.joints)
             errs.append(err)
             generated.append(motion.meta["generated_pelvis_error_cm"])
@@ -261,10 +264,8 @@ def inpaint_section(gen, ev, held: HeldOut, cfg: TasksEvalConfig) -> dict[str, A
             for i in range(n):
                 src = Motion(held.joints[i], gen.tokenizer.fps, text=held.texts[i])
                 try:
-                    motion, err = inpaint(gen, src, mode, text=held.texts[i], steps=cfg.steps,
-                                          temperature=cfg.temperature, cfg_scale=cfg.cfg_scale,
-                                          seed=(cfg.seed + r) * 100_003 + i,
-                                          precision=cfg.precision)
+                    motion, err = inpaint(gen, src, mode, text=held.texts[i],
+                                          **cfg.sampling((cfg.seed + r) * 100_003 + i))
                 except TaskError:
                     skip += 1
                 else:
@@ -314,10 +315,8 @@ def edit_section(gen_edit, ev, cfg: TasksEvalConfig) -> dict[str, Any]:
     for r in range(cfg.task_runs):
         out = []
         for i, (s, t) in enumerate(zip(src, texts, strict=True)):
-            out.append(edit(gen_edit, Motion(s, fps), t, steps=cfg.edit_steps,
-                            temperature=cfg.temperature, cfg_scale=cfg.edit_cfg,
-                            seed=(cfg.seed + r) * 100_003 + i,
-                            precision=cfg.precision).joints)
+            out.append(edit(gen_edit, Motion(s, fps), t,
+                            **cfg.sampling((cfg.seed + r) * 100_003 + i, edit=True)).joints)
             bar.update()
         runs.append(_retrieval(embed(out), tgt_emb, src_emb, cfg.repeats, cfg.seed + r))
     bar.close()

@@ -123,11 +123,6 @@ def to_motion(gen: Generator, feats: Tensor | np.ndarray, text: str, meta: dict[
     return Motion(joints=joints, fps=gen.tokenizer.fps, text=text, meta=meta)
 
 
-def sample_kwargs(steps: int, temperature: float, top_k: int | None, cfg_scale: float,
-                  seed: int | None) -> dict[str, Any]:
-    return dict(steps=steps, temperature=temperature, top_k=top_k, cfg_scale=cfg_scale, seed=seed)
-
-
 def text_or_empty(text: str | None) -> str | None:
     if text is None:
         return None

@@ -20,15 +20,14 @@ like those the tokenizer was trained on; "none" keeps root rotation 0 throughout
 slides sideways round a curve) and leaves where it faces to the other scales.
 
 Root (`root=`): the decoder reads all scales, and the generated scales 2-6 move the decoded root
-too, so the pelvis drifts from the fixed scale-1 tokens (on 30 held-out windows with the shipped
-bundle: 38.9 cm mean error with heading none, 42.3 cm with travel). "trajectory" (default)
-writes the asked heading and horizontal velocity back into the decoded features before the
-joints are recovered: the pelvis then follows the trajectory's ground path exactly and the
-generated body (pose and height: h3d263 stores every joint's height absolutely, so the pelvis
-height alone cannot be moved without stretching the body) is carried along it; "generated"
-keeps the decoded root. Both errors
-are in the motion's meta. The generated motion is put back into the asked
-frame by the inverse transform and the pelvis error is measured there, over the T asked frames.
+too, so the pelvis drifts from the fixed scale-1 tokens (the task table, 450 held-out windows,
+shipped bundle: 40.5 cm mean). "trajectory" (default) writes the asked heading and horizontal
+velocity back into the decoded features before the joints are recovered: the pelvis then
+follows the trajectory's ground path exactly and the generated body (pose and height: h3d263
+stores every joint's height absolutely, so the pelvis height alone cannot be moved without
+stretching the body) is carried along it; "generated" keeps the decoded root. Both errors are
+in the motion's meta. The generated motion is put back into the asked frame by the inverse
+transform and the pelvis error is measured there, over the T asked frames.
 """
 
 from __future__ import annotations

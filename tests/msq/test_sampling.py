@@ -204,4 +204,5 @@ def test_bf16_mostly_agrees_with_fp32_on_the_shipped_model() -> None:
     b, _ = generate_ids(gen, texts, [196, 196], precision="bf16", **kw)
     real = sum(int((x >= 0).sum()) for x in a)
     same = sum(int(((x == y) & (x >= 0)).sum()) for x, y in zip(a, b, strict=True))
-    assert same / real > 0.9, same / real
+    # below 1: the autocast does reach the shipped model (a no-op precision would agree fully)
+    assert 0.9 < same / real < 1.0, same / real
