@@ -28,6 +28,12 @@ Conventions chosen here (see also msq/tokenizer_modules.py):
 - Features in and out of `encode`/`decode` are raw; `mean`/`std` buffers (saved in the
   checkpoint) normalise them. `forward` also takes raw features and computes the loss on
   normalised ones.
+- Model space: with `root_relative` (joints66 only) the model sees the pelvis trajectory and
+  every other joint relative to the pelvis (`Representation.to_root_relative`, exact and linear),
+  and `mean`/`std` are statistics of those; `normalize`/`denormalize` include the change, so
+  every raw-feature API is unchanged. Why: over a scene set, absolute positions spread over
+  metres, and at the same normalised error the pose is lost in them (the absolute joints66
+  checkpoint: 115.9 mm local MPJPE; the root-relative one: 18.9 mm).
 
 Loss (Eq. 1 as DESIGN.md gives it; the paper's full text was not available to check the norms):
     L = rec(x, x^) + 0.1 * sum_s ( mean|z_s - sg(f_s)| + mean|sg(z_s) - f_s| )
@@ -51,7 +57,7 @@ from __future__ import annotations
 
 import os
 from collections.abc import Iterable, Sequence
-from dataclasses import asdict, dataclass, field, replace
+from dataclasses import asdict, replace
 from pathlib import Path
 from typing import Any
 
@@ -60,9 +66,17 @@ import torch
 from torch import Tensor, nn
 from torch.nn import functional as F
 
-from msq.fsq import DEFAULT_LEVELS, FSQ, check_levels
+from msq.fsq import FSQ
 from msq.representation import get_representation
 from msq.scales import ScalePreset, get_scale_preset
+from msq.tokenizer_config import (  # noqa: F401 (DEFAULT_FPS, RECON_LOSSES: importable here)
+    DEFAULT_FPS,
+    RECON_LOSSES,
+    TokenizerConfig,
+    TokenizerError,
+    TokenizerOutput,
+    tokenizer_config,
+)
 from msq.tokenizer_modules import (
     Decoder,
     Encoder,
@@ -71,63 +85,6 @@ from msq.tokenizer_modules import (
     interpolate,
     length_mask,
 )
-
-DEFAULT_FPS = {"h3d263": 20.0, "joints66": 30.0}
-RECON_LOSSES = ("l1", "smooth_l1")
-
-
-class TokenizerError(ValueError):
-    """Input the tokenizer cannot take (wrong width, too short, non-finite, bad ids)."""
-
-
-@dataclass
-class TokenizerConfig:
-    """Hydra group `tokenizer` (configs/tokenizer/default.yaml); stored in config.json."""
-
-    representation: str = "h3d263"   # msq.representation name
-    fps: float | None = None         # frame rate the features are at; None = 20 h3d263, 30 joints66
-    scales: str = "6"                # scale preset: "2" | "4" | "6" | "8" or a YAML path
-    width: int = 64                  # conv channels of every encoder and the decoder
-    depth: int = 2                   # residual blocks per resolution
-    dilation_growth: int = 3         # dilations 1, 3, 9, ...
-    down_t: int = 2                  # stride-2 stages: 2**down_t must equal the preset's downsample
-    latent_dim: int = 32             # d, the width of z_s and f_s
-    levels: list[int] = field(default_factory=lambda: list(DEFAULT_LEVELS))
-    scale_levels: list[list[int]] | None = None  # per-scale FSQ levels; None = `levels` for all
-    recon_loss: str = "l1"           # "l1" | "smooth_l1"
-    commit_weight: float = 0.1       # the 0.1 of Eq. 1
-    partial_weight: float = 0.0      # per-scale partial reconstruction term (off)
-    velocity_weight: float = 0.0     # velocity term (off)
-    root_weight: float = 1.0         # weight of the pelvis-owned channels in rec (1 = Eq. 1)
-    drift_weight: float = 0.0        # L1 on the running sum of the integrated channels' error
-
-    def resolved_fps(self) -> float:
-        return float(self.fps) if self.fps is not None else DEFAULT_FPS.get(self.representation,
-                                                                             20.0)
-
-    def levels_per_scale(self, num_scales: int) -> list[tuple[int, ...]]:
-        if self.scale_levels is None:
-            return [check_levels(self.levels)] * num_scales
-        if len(self.scale_levels) != num_scales:
-            raise TokenizerError(f"scale_levels has {len(self.scale_levels)} entries; the scale "
-                                 f"preset {self.scales!r} has {num_scales} scales")
-        return [check_levels(lv) for lv in self.scale_levels]
-
-
-@dataclass
-class TokenizerOutput:
-    """What `MSQTokenizer.forward` returns. Shapes: B batch, T frames, D channels, n latent
-    steps, d latent width; per-scale lists are coarse to fine."""
-
-    recon: Tensor               # (B, T, D) raw reconstructed features (0 on padded frames)
-    loss: Tensor                # scalar, Eq. 1 plus the optional terms
-    losses: dict[str, Tensor]   # "recon", "commit", and "partial"/"velocity" when enabled
-    ids: list[Tensor]           # per scale (B, n_s_max) int64, -1 beyond each sample's count
-    latents: list[Tensor]       # z_s (B, n, d)
-    sums: list[Tensor]          # f_s (B, n, d); sums[-1] is what the decoder saw
-    lengths: Tensor             # (B,) frames
-    latent_lengths: Tensor      # (B,) n
-    token_counts: Tensor        # (B, S) n_s per sample
 
 
 def _masked_mean(x: Tensor, mask: Tensor) -> Tensor:
@@ -185,6 +142,9 @@ class MSQTokenizer(nn.Module):
         self.register_buffer("channel_weight", weight, persistent=False)
         self._integrated = torch.tensor(self.representation.integrated_channels,
                                         dtype=torch.long)
+        if c.root_relative and not self.representation.has_root_relative:
+            raise TokenizerError(f"root_relative=true needs a representation with a root-relative "
+                                 f"form (joints66); got {c.representation!r}")
 
     # ---- sizes and statistics -----------------------------------------------------------------
 
@@ -204,8 +164,9 @@ class MSQTokenizer(nn.Module):
         return sum(p.numel() for p in self.parameters())
 
     def set_normalization(self, mean: Any, std: Any, eps: float = 1e-4) -> None:
-        """Store the per-channel feature statistics `(D,)`; std is floored at `eps` (constant
-        channels, e.g. foot contacts that never fire, would otherwise divide by zero)."""
+        """Store the per-channel statistics `(D,)` of the model-space features
+        (`model_space(raw)`); std is floored at `eps` (constant channels, e.g. foot contacts that
+        never fire, would otherwise divide by zero)."""
         mean = torch.as_tensor(np.asarray(mean), dtype=torch.float32).reshape(-1)
         std = torch.as_tensor(np.asarray(std), dtype=torch.float32).reshape(-1)
         if mean.numel() != self.dim or std.numel() != self.dim:
@@ -214,11 +175,27 @@ class MSQTokenizer(nn.Module):
         self.mean.copy_(mean)
         self.std.copy_(std.clamp_min(eps))
 
+    def model_space(self, raw: Any) -> Any:
+        """Raw features `(..., D)` (array or tensor) -> the features the model learns: the same,
+        or root-relative (module doc)."""
+        return self.representation.to_root_relative(raw) if self.config.root_relative else raw
+
+    def raw_space(self, x: Any) -> Any:
+        """The inverse of `model_space`."""
+        return self.representation.from_root_relative(x) if self.config.root_relative else x
+
     def normalize(self, x: Tensor) -> Tensor:
-        return (x - self.mean) / self.std
+        """Raw features -> normalised model-space features."""
+        return (self.model_space(x) - self.mean) / self.std
 
     def denormalize(self, x: Tensor) -> Tensor:
-        return x * self.std + self.mean
+        """Normalised model-space features -> raw features."""
+        return self.raw_space(x * self.std + self.mean)
+
+    @property
+    def feature_mean(self) -> Tensor:
+        """`(D,)` mean of the raw training features (`raw_space` is linear, so it maps means)."""
+        return self.raw_space(self.mean)
 
     # ---- input checks -------------------------------------------------------------------------
 
@@ -450,17 +427,6 @@ class MSQTokenizer(nn.Module):
         from msq.tokenizer_io import load_tokenizer
 
         return load_tokenizer(directory, map_location=map_location)
-
-
-def tokenizer_config(overrides: Sequence[str] = ()) -> TokenizerConfig:
-    """`configs/tokenizer/default.yaml` with hydra overrides (`tokenizer.width=48`, ...)."""
-    from msq.config import compose
-
-    @dataclass
-    class _Group:
-        tokenizer: TokenizerConfig = field(default_factory=TokenizerConfig)
-
-    return compose("tokenizer/default", overrides, _Group).tokenizer
 
 
 # checkpoint files live in msq.tokenizer_io; these names stay importable from here

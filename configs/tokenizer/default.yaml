@@ -17,3 +17,5 @@ velocity_weight: 0.0     # > 0: L1 on frame-to-frame feature differences
 root_weight: 1.0         # weight of the pelvis-owned channels in rec (h3d263: root velocities, height)
 drift_weight: 0.0        # > 0: L1 on the running sum over time of the error in the channels decode
                          # integrates (h3d263: yaw and xz root velocities; radians and metres)
+root_relative: false     # joints66 only: the model learns the pelvis trajectory and the other joints
+                         # relative to the pelvis (exact; encode/decode stay in raw features)

@@ -5,6 +5,7 @@ from __future__ import annotations
 
 from abc import ABC, abstractmethod
 from collections.abc import Callable, Iterable
+from typing import Any
 
 import numpy as np
 
@@ -21,6 +22,9 @@ class Representation(ABC):
     # channels `decode` sums over time (h3d263: yaw and planar root velocities), where a small
     # per-frame bias becomes a drift that grows with the length of the motion
     integrated_channels: tuple[int, ...] = ()
+    # whether `to_root_relative` / `from_root_relative` exist (an exact linear re-parametrisation
+    # a model may learn in instead of the features themselves)
+    has_root_relative: bool = False
 
     @property
     @abstractmethod
@@ -39,6 +43,15 @@ class Representation(ABC):
     def canonicalize(self, joints: np.ndarray) -> np.ndarray:
         """The joints `(T', 22, 3)` that `decode(encode(joints))` reproduces: for h3d263 the
         motion retargeted to the canonical body, on the floor, starting at the origin, facing +y."""
+
+    def to_root_relative(self, features: Any) -> Any:
+        """Features `(..., D)` -> the same channels with every non-root joint taken relative to
+        the root; only where `has_root_relative`."""
+        raise ValueError(f"representation {self.name!r} has no root-relative form")
+
+    def from_root_relative(self, features: Any) -> Any:
+        """The exact inverse of `to_root_relative`."""
+        raise ValueError(f"representation {self.name!r} has no root-relative form")
 
     def channels(self, joints: Iterable[int]) -> np.ndarray:
         """Sorted channel indices `(C,)` of the features that belong to the given joints."""

@@ -8,6 +8,8 @@ joint and the pelvis's three channels are the root trajectory.
 
 from __future__ import annotations
 
+from typing import Any
+
 import numpy as np
 
 from msq.motion import validate_joints
@@ -22,11 +24,25 @@ _CHANNEL_JOINT = np.repeat(np.arange(NUM_JOINTS, dtype=np.int64), 3)
 _CHANNEL_JOINT.flags.writeable = False
 
 
+def _shift_by_root(features: Any, sign: float) -> Any:
+    """A copy of `features (..., 66)` with `sign` x the pelvis added to joints 1..21; plain
+    slicing, so numpy arrays and torch tensors (with autograd) both work."""
+    if features.shape[-1] != _DIM:
+        raise ValueError(f"joints66: expected features of shape (..., {_DIM}), got "
+                         f"{tuple(features.shape)}")
+    out = features * 1.0  # a new array/tensor of the caller's kind, never a view
+    root = features[..., 0:3]
+    for j in range(1, NUM_JOINTS):
+        out[..., 3 * j: 3 * j + 3] += sign * root
+    return out
+
+
 class Joints66(Representation):
     """Global joint positions flattened to `(T, 66)` float32; encode/decode are exact inverses."""
 
     name = "joints66"
     dim = _DIM
+    has_root_relative = True
 
     @property
     def channel_joint(self) -> np.ndarray:
@@ -59,6 +75,19 @@ class Joints66(Representation):
                 f"got {arr.shape}"
             )
         return arr.astype(np.float32).reshape(*arr.shape[:-1], NUM_JOINTS, 3)
+
+    def to_root_relative(self, features: Any) -> Any:
+        """Features `(..., 66)` (numpy array or torch tensor) -> a new array of the same shape:
+        the pelvis channels unchanged, every other joint minus the pelvis (world axes, no
+        rotation), so each channel keeps its owner joint and body-part channel sets still hold.
+        Why: normalised over a scene set, absolute positions spread over metres and the pose
+        is a small part of every channel; about the pelvis the joints spread over centimetres
+        to decimetres."""
+        return _shift_by_root(features, -1.0)
+
+    def from_root_relative(self, features: Any) -> Any:
+        """The inverse of `to_root_relative` (exact up to float rounding)."""
+        return _shift_by_root(features, 1.0)
 
     def canonicalize(self, joints: np.ndarray) -> np.ndarray:
         """The identity: joints66 keeps the scene frame, so `decode(encode(j))` is `j` itself.

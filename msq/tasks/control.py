@@ -179,7 +179,7 @@ def control(gen: Generator, trajectory: Any, text: str | None = None, *,
         raise TaskError(f"length={frames} is shorter than the trajectory ({t} frames)")
     origin, yaw = canonical_transform(traj)
     canon = rotate_z(traj - origin, yaw)
-    feats = trajectory_features(canon, gen.tokenizer.mean.cpu().numpy(), frames, heading,
+    feats = trajectory_features(canon, gen.tokenizer.feature_mean.cpu().numpy(), frames, heading,
                                 gen.tokenizer.fps)
     traj_ids = encode_ids(gen, feats)
     text = text_or_empty(text)

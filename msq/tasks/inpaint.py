@@ -150,7 +150,7 @@ def inpaint(gen: Generator, motion: Motion, mode: str, *, text: str | None = Non
         scales, kept_joints = spatial_fixed_scales(gen, mode)
         blank = feats.copy()
         region = body_mask(rep, "upper" if mode == "upper" else "legs")
-        blank[:, region] = gen.tokenizer.mean.cpu().numpy()[region]
+        blank[:, region] = gen.tokenizer.feature_mean.cpu().numpy()[region]
         src_ids = encode_ids(gen, blank)
         fixed = [torch.full((1, n), s in scales, dtype=torch.bool) for s, n in enumerate(counts)]
     real = [i >= 0 for i in src_ids]

@@ -16,7 +16,7 @@ sampler's permutation depends only on (seed, epoch).
 
 from __future__ import annotations
 
-from collections.abc import Iterator, Sequence
+from collections.abc import Callable, Iterator, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -115,9 +115,13 @@ def load_clips(path: str | None, representation: str, fps: float, dim: int,
     return encode_motions(load_motion_folder(p, limit), representation, fps, "synthetic")
 
 
-def feature_stats(clips: Sequence[MotionClip]) -> tuple[np.ndarray, np.ndarray]:
-    """Per-channel mean and std `(D,)` over every frame of `clips` (float64 accumulation)."""
+def feature_stats(clips: Sequence[MotionClip], transform: Callable[[np.ndarray], np.ndarray]
+                  | None = None) -> tuple[np.ndarray, np.ndarray]:
+    """Per-channel mean and std `(D,)` over every frame of `clips` (float64 accumulation), of
+    `transform(features)` when given (a tokenizer's `model_space`)."""
     allf = np.concatenate([c.features for c in clips]).astype(np.float64)
+    if transform is not None:
+        allf = transform(allf)
     return allf.mean(0).astype(np.float32), allf.std(0).astype(np.float32)
 
 

@@ -160,7 +160,7 @@ def train(cfg: TrainConfig) -> Path:
 
     model = MSQTokenizer(tok_cfg)
     train_set, held = build_data(cfg, model)
-    mean, std = D.feature_stats(train_set.clips)
+    mean, std = D.feature_stats(train_set.clips, model.model_space)
     model.set_normalization(mean, std, eps=cfg.std_floor)
     model.to(device).train()
     net: nn.Module = _LossOnly(model)

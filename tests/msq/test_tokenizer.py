@@ -258,8 +258,37 @@ def test_drift_term_is_the_running_sum_of_the_integrated_channels_error():
     assert "drift" not in j66(*_batch([32, 20], dim=66)).losses  # nothing integrated there
 
 
-# ---- config and checkpoints --------------------------------------------------------------------
+def test_root_relative_model_space():
+    """joints66 with root_relative: the normalised input of a walk moved across the room
+    differs only in the pelvis channels, raw features survive normalize -> denormalize, decode
+    returns raw (absolute) positions, and h3d263 refuses it."""
+    torch.manual_seed(7)
+    joints = walk(64, fps=30.0)
+    rel = MSQTokenizer(**SMALL, representation="joints66", root_relative=True).eval()
+    rel.set_normalization(np.zeros(66), np.full(66, 0.5))
+    feats = torch.from_numpy(joints.reshape(64, 66))
+    moved = feats + torch.tensor([2.5, -1.0, 0.0]).repeat(22)
+    a, b = rel.normalize(feats), rel.normalize(moved)
+    pelvis = torch.arange(66) < 3
+    assert torch.allclose(a[:, ~pelvis], b[:, ~pelvis], atol=1e-5)
+    assert torch.allclose(b[:, 0] - a[:, 0], torch.full((64,), 5.0), atol=1e-5)
+    assert torch.allclose(rel.denormalize(a), feats, atol=1e-6)
+    plain = MSQTokenizer(**SMALL, representation="joints66").eval()
+    plain.set_normalization(np.zeros(66), np.full(66, 0.5))
+    assert not torch.allclose(plain.normalize(feats)[:, ~pelvis],
+                              plain.normalize(moved)[:, ~pelvis])
+    # decode goes back through the inverse: the raw output is the inverse of the model-space one
+    ids = rel.encode(feats)
+    f, lengths, _ = rel.latent_from_ids(ids)
+    with torch.no_grad():
+        model_out = rel.decode_latent(f, lengths) * rel.std + rel.mean
+    assert torch.allclose(rel.decode(ids), rel.representation.from_root_relative(model_out[0]),
+                          atol=1e-6)
+    with pytest.raises(TokenizerError, match="root_relative=true needs .*got 'h3d263'"):
+        MSQTokenizer(**SMALL, root_relative=True)
 
+
+# ---- gradients through the residual quantizer -------------------------------------------------
 
 
 def test_finer_scales_do_not_cancel_the_coarse_gradient():

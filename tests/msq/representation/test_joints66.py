@@ -125,3 +125,34 @@ def test_decode_rejects_bad_shapes(rep, bad):
 def test_canonicalize_rejects_bad_shapes(rep):
     with pytest.raises(MotionError):
         rep.canonicalize(np.zeros((4, 22, 2)))
+
+
+def test_root_relative_form_is_exact_and_keeps_the_pose(rep):
+    """The pelvis channels stay absolute, every other joint becomes its offset from the pelvis
+    (so a translated walk has identical non-root channels), the inverse recovers the features
+    to float rounding, and torch tensors take the same path with gradients."""
+    import torch
+
+    joints = walking_motion(90)
+    feats = rep.encode(joints)
+    rel = rep.to_root_relative(feats)
+    assert rel.shape == feats.shape and rel is not feats
+    np.testing.assert_array_equal(rel[:, :3], feats[:, :3])
+    offsets = (joints[:, 1:] - joints[:, :1]).reshape(90, -1)
+    np.testing.assert_allclose(rel[:, 3:], offsets, atol=1e-6)
+    moved = rep.to_root_relative(rep.encode(joints + np.array([3.0, -2.0, 0.0])))
+    np.testing.assert_allclose(moved[:, 3:], rel[:, 3:], atol=1e-5)
+    assert np.abs(moved[:, :2] - rel[:, :2] - [3.0, -2.0]).max() < 1e-5
+    np.testing.assert_allclose(rep.from_root_relative(rel), feats, atol=1e-6)
+    np.testing.assert_array_equal(feats, rep.encode(joints))  # the input is not edited
+    t = torch.from_numpy(feats[None]).requires_grad_(True)
+    back = rep.from_root_relative(rep.to_root_relative(t))
+    assert torch.allclose(back, t, atol=1e-6)
+    back.sum().backward()
+    assert torch.equal(t.grad, torch.ones_like(t))
+    with pytest.raises(ValueError, match=r"expected features of shape \(\.\.\., 66\)"):
+        rep.to_root_relative(np.zeros((4, 65)))
+    assert get_representation("joints66").has_root_relative
+    h3d = get_representation("h3d263")
+    with pytest.raises(ValueError, match="'h3d263' has no root-relative form"):
+        h3d.to_root_relative(np.zeros((4, 263)))

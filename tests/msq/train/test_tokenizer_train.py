@@ -76,6 +76,21 @@ def test_outputs_and_normalisation(corpus: Path, tmp_path: Path) -> None:
     assert state["step"] == 3 and state["param_groups"][0]["lr"] > 0
 
 
+def test_root_relative_statistics_are_of_the_relative_joints(corpus: Path, tmp_path: Path) -> None:
+    """With tokenizer.root_relative the stored mean/std are those of pelvis + pelvis-relative
+    joints (not of the raw positions), the flag travels in config.json, and the raw-feature
+    mean the tasks use (`feature_mean`) is still the raw one."""
+    final = train(train_config(_args(corpus, tmp_path, 2, "tokenizer.root_relative=true")))
+    model = MSQTokenizer.from_pretrained(final)
+    assert model.config.root_relative
+    allj = np.concatenate([Motion.load(p).joints for p in sorted(corpus.glob("*.npz"))])
+    rel = np.concatenate([allj[:, :1], allj[:, 1:] - allj[:, :1]], 1).reshape(-1, 66)
+    np.testing.assert_allclose(model.mean.numpy(), rel.mean(0), atol=1e-4)
+    np.testing.assert_allclose(model.std.numpy(), np.maximum(rel.std(0), 0.01), atol=1e-4)
+    np.testing.assert_allclose(model.feature_mean.numpy(), allj.reshape(-1, 66).mean(0),
+                               atol=1e-4)
+
+
 def test_cli_and_reconstruct(corpus: Path, tmp_path: Path, capsys) -> None:
     from msq.cli import main
 

@@ -1,0 +1,46 @@
+"""The shipped tokenizers on held-out synthetic programmes (seeds never trained on, built by the
+project's own corpus tool): the issue's quality target and the figures their CARD.md states."""
+
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+import pytest
+
+REPO = Path(__file__).resolve().parents[2]
+sys.path.insert(0, str(REPO / "tools"))
+
+import make_motion_corpus  # noqa: E402
+
+from msq.train.evaluate import EvalConfig, evaluate_checkpoint  # noqa: E402
+
+
+@pytest.fixture(scope="module")
+def heldout(tmp_path_factory) -> Path:
+    """The first 8 seeds of the held-out range the CARDs use (100000:100040)."""
+    out = tmp_path_factory.mktemp("heldout")
+    assert make_motion_corpus.main(["--out", str(out), "--seeds", "100000:100008"]) == 0
+    return out
+
+
+def _figures(name: str, heldout: Path) -> dict:
+    cfg = EvalConfig(checkpoint=str(REPO / "checkpoints" / name), heldout=str(heldout),
+                     cmu_takes=[])
+    return evaluate_checkpoint(cfg)["synthetic_heldout"]
+
+
+def test_h3d263_is_under_the_25_mm_target(heldout: Path) -> None:
+    s = _figures("msq-h3d263", heldout)
+    assert s["windows"] >= 20
+    assert s["mpjpe_root_mm"] < 25.0 and s["mpjpe_local_mm"] < s["mpjpe_root_mm"]
+    assert s["mpjpe_mm"] < 80.0  # heading drift included
+
+
+def test_joints66_is_under_the_25_mm_target_root_aligned(heldout: Path) -> None:
+    """The root-relative joints66 model; the absolute one before it was at 132.8 mm
+    root-aligned and 145.8 mm global on the 40 held-out seeds."""
+    s = _figures("msq-joints66", heldout)
+    assert s["windows"] >= 20
+    assert s["mpjpe_root_mm"] < 25.0
+    assert s["mpjpe_mm"] < 130.0  # the pelvis position in the room
