@@ -117,14 +117,20 @@ def foot_contacts(pos: np.ndarray, threshold: float) -> np.ndarray:
     return (disp2 < threshold).astype(np.float64)
 
 
+def root_channels(root: np.ndarray, r_rot: np.ndarray) -> np.ndarray:
+    """Root positions `(T, 3)` (y-up) and headings `(T, 4)` (world -> facing) -> channels 0-3
+    `(T-1, 4)`: angular velocity (half-angle difference), linear xz velocity in the facing
+    frame, height. Trajectory control builds its fixed root from the same formulas."""
+    dq = qmul(r_rot[1:], qinv(r_rot[:-1]))
+    rot_vel = np.arcsin(np.clip(dq[:, 2], -1.0, 1.0))
+    lin_vel = qrot(r_rot[1:], root[1:] - root[:-1])[:, [0, 2]]
+    return np.concatenate([rot_vel[:, None], lin_vel, root[:-1, 1:2]], axis=-1)
+
+
 def features_from_positions(pos: np.ndarray, contact_threshold: float) -> np.ndarray:
     """Canonical y-up positions `(T, 22, 3)` -> features `(T-1, 263)` float64."""
     r_rot = facing_quat(pos)  # world -> facing
     root = pos[:, 0]
-    # root: angular velocity (half-angle difference), linear velocity in the facing frame, height
-    dq = qmul(r_rot[1:], qinv(r_rot[:-1]))
-    rot_vel = np.arcsin(np.clip(dq[:, 2], -1.0, 1.0))
-    lin_vel = qrot(r_rot[1:], root[1:] - root[:-1])[:, [0, 2]]
     # ric: every joint relative to the root's floor projection, in the facing frame
     rel = pos - root[:, None] * np.array([1.0, 0.0, 1.0])
     ric = qrot(r_rot[:, None], rel)[:, 1:]
@@ -133,9 +139,7 @@ def features_from_positions(pos: np.ndarray, contact_threshold: float) -> np.nda
     n = len(pos) - 1
     return np.concatenate(
         [
-            rot_vel[:, None],
-            lin_vel,
-            root[:-1, 1:2],
+            root_channels(root, r_rot),
             ric[:-1].reshape(n, -1),
             rot6d[:-1].reshape(n, -1),
             local_vel.reshape(n, -1),

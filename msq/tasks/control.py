@@ -39,7 +39,8 @@ import torch
 
 from msq.axes import zup_to_yup
 from msq.motion import Motion
-from msq.rotation import qinv, qmul, qrot, qyaw
+from msq.representation.h3d263 import root_channels
+from msq.rotation import qrot, qyaw
 from msq.sampling import sample
 from msq.tasks.common import (
     TaskError,
@@ -61,9 +62,6 @@ HEADING_MIN_SPEED_MS = 0.3   # slower than this the facing direction is held, no
 HEADING_SMOOTH_FRAMES = 5    # moving-average window of the unwrapped facing angle
 HEADINGS = ("travel", "none")
 ROOTS = ("generated", "trajectory")
-# the root channels written back: yaw and xz velocity. Not the height (channel 3): h3d263 stores
-# the other joints' heights absolutely, so a new pelvis height alone would stretch the body
-ROOT_CHANNELS = [0, 1, 2]
 MAX_SPEED_MS = 10.0      # faster than any human: the units are probably not metres
 MAX_SPAN_M = 100.0       # larger than any capture volume
 
@@ -146,11 +144,8 @@ def trajectory_features(traj_canon: np.ndarray, mean: np.ndarray, frames: int,
     p = np.concatenate([p, p[-1:] + (p[-1:] - p[-2:-1])])   # one more point for the last velocity
     vel = np.diff(p, axis=0)                                  # (T, 3) y-up world
     rot = travel_facing(p, fps) if heading == "travel" else qyaw(np.zeros(len(p)))
-    dq = qmul(rot[1:], qinv(rot[:-1]))
     feats = np.tile(np.asarray(mean, dtype=np.float64), (frames, 1))
-    feats[:t, 0] = np.arcsin(np.clip(dq[:, 2], -1.0, 1.0))
-    feats[:t, 1:3] = qrot(rot[1:], vel)[:, [0, 2]]
-    feats[:t, 3] = p[:t, 1]
+    feats[:t, 0:4] = root_channels(p, rot)
     feats[:t, 193:196] = qrot(rot[:-1], vel)
     return feats.astype(np.float32)
 
@@ -200,7 +195,11 @@ def control(gen: Generator, trajectory: Any, text: str | None = None, *,
     joints, generated_cm = pelvis_error_cm(out)
     err_cm = generated_cm
     if root == "trajectory":  # the asked heading and ground path, the generated pose and height
-        out[:t, ROOT_CHANNELS] = feats[:t, ROOT_CHANNELS]
+        # the channels decode integrates (yaw and xz velocity), not the height (channel 3):
+        # h3d263 stores the other joints' heights absolutely, so a new pelvis height alone
+        # would stretch the body
+        ground = list(rep.integrated_channels)
+        out[:t, ground] = feats[:t, ground]
         joints, err_cm = pelvis_error_cm(out)
     meta = {"task": "control", "trajectory_frames": t, "pelvis_error_cm": err_cm,
             "generated_pelvis_error_cm": generated_cm,

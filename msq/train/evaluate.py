@@ -124,7 +124,7 @@ def evaluate_checkpoint(cfg: EvalConfig) -> dict:
         x, n = windows_tensor(clips, cfg.window)
         r = evaluate_reconstruction(model, x, n)
         per_take[take] = {k: r[k] for k in ("mpjpe_mm", "mpjpe_root_mm", "mpjpe_local_mm",
-                                             "frames")}
+                                             "pelvis_mm", "frames")}
     report["cmu"] = per_take
     if cfg.out:
         write_text_atomic(cfg.out, json.dumps(report, indent=1) + "\n")
@@ -144,7 +144,7 @@ def main(argv: list[str] | None = None) -> None:
     s = rep["synthetic_heldout"]
     print(f"held-out synthetic ({s['windows']} windows of <= {cfg.window} frames): MPJPE "
           f"{s['mpjpe_mm']:.1f} mm global, {s['mpjpe_root_mm']:.1f} mm root-aligned, "
-          f"{s['mpjpe_local_mm']:.1f} mm local")
+          f"{s['mpjpe_local_mm']:.1f} mm local; pelvis position {s['pelvis_mm']:.1f} mm")
     for i, c in enumerate(s["codebook"]):
         print(f"  scale {i + 1}: {c['used']}/{c['size']} codes used, perplexity "
               f"{c['perplexity']:.1f}")

@@ -89,12 +89,14 @@ class CodebookCounter:
 def evaluate_reconstruction(model, feats: torch.Tensor, lengths: torch.Tensor,
                             batch_size: int = 64, scales: Sequence[int] | None = None
                             ) -> dict[str, object]:
-    """MPJPE (mm: global, root-aligned, local) and codebook statistics of `model` on windows
+    """MPJPE (mm: global, root-aligned, local), the pelvis position error (mm, `pelvis_mm`:
+    where the body is, which global MPJPE includes and root-aligned removes) and codebook
+    statistics of `model` on windows
     `feats (N, T, D)` raw with `lengths (N,)`. `scales` decodes only that subset (None = all)."""
     model.eval()
     rep = model.representation
     counter = CodebookCounter(model.codebook_sizes)
-    err_g, err_r, err_l, frames = 0.0, 0.0, 0.0, 0
+    err_g, err_r, err_l, err_p, frames = 0.0, 0.0, 0.0, 0.0, 0
     for a in range(0, len(feats), batch_size):
         x, n = feats[a:a + batch_size], lengths[a:a + batch_size]
         ids = model.encode(x, n)
@@ -107,7 +109,8 @@ def evaluate_reconstruction(model, feats: torch.Tensor, lengths: torch.Tensor,
             err_g += mpjpe(j_rec, j_true) * k
             err_r += mpjpe(j_rec, j_true, root_aligned=True) * k
             err_l += mpjpe(j_rec, j_true, local=True) * k
+            err_p += float(np.linalg.norm(j_rec[:, 0] - j_true[:, 0], axis=-1).sum()) * 1000.0
             frames += k
     return {"mpjpe_mm": err_g / max(frames, 1), "mpjpe_root_mm": err_r / max(frames, 1),
-            "mpjpe_local_mm": err_l / max(frames, 1),
+            "mpjpe_local_mm": err_l / max(frames, 1), "pelvis_mm": err_p / max(frames, 1),
             "frames": frames, "windows": len(feats), "codebook": counter.summary()}

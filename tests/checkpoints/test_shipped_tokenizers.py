@@ -7,13 +7,16 @@ import sys
 from pathlib import Path
 
 import pytest
+import torch
 
 REPO = Path(__file__).resolve().parents[2]
 sys.path.insert(0, str(REPO / "tools"))
 
 import make_motion_corpus  # noqa: E402
 
-from msq.train.evaluate import EvalConfig, evaluate_checkpoint  # noqa: E402
+from msq.tokenizer import MSQTokenizer  # noqa: E402
+from msq.train import data as D  # noqa: E402
+from msq.train.evaluate import EvalConfig, evaluate_checkpoint, windows_tensor  # noqa: E402
 
 
 @pytest.fixture(scope="module")
@@ -44,3 +47,12 @@ def test_joints66_is_under_the_25_mm_target_root_aligned(heldout: Path) -> None:
     assert s["windows"] >= 20
     assert s["mpjpe_root_mm"] < 25.0
     assert s["mpjpe_mm"] < 130.0  # the pelvis position in the room
+    # pelvis_mm is the decoded pelvis (channels 0-2) against the input's, by hand; it is most
+    # of the global error, which root-aligned MPJPE removes
+    model = MSQTokenizer.from_pretrained(REPO / "checkpoints" / "msq-joints66")
+    x, n = windows_tensor(D.load_clips(str(heldout), "joints66", model.fps, model.dim), 196)
+    rec = model.decode(model.encode(x, n), lengths=n)
+    real = torch.arange(x.shape[1])[None] < n[:, None]
+    want = float((rec[..., :3] - x[..., :3]).norm(dim=-1)[real].mean()) * 1000.0
+    assert s["pelvis_mm"] == pytest.approx(want, rel=1e-4)
+    assert s["mpjpe_root_mm"] < s["pelvis_mm"] < s["mpjpe_mm"]
