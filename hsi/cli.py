@@ -8,7 +8,7 @@ from msq.config import Command, main_for
 
 
 def _demo(overrides: list[str]) -> None:
-    from hsi.demo import main
+    from hsi.demo.run import main
 
     main(overrides)
 
@@ -16,9 +16,9 @@ def _demo(overrides: list[str]) -> None:
 COMMANDS = {
     "demo": Command("run the main job on the default input (configs/demo.yaml)", _demo),
     "score": Command("HUMANISE figures of a motion in a scene (configs/score.yaml)",
-                     lambda o: __import__("hsi.scoring", fromlist=["main"]).main(o)),
+                     lambda o: __import__("hsi.scoring.scorer", fromlist=["main"]).main(o)),
     "render": Command("render a motion in a scene to MP4/GIF/PNG (configs/render/default.yaml)",
-                      lambda o: __import__("hsi.render", fromlist=["main"]).main(o)),
+                      lambda o: __import__("hsi.render.renderer", fromlist=["main"]).main(o)),
     "synth": Command("HUMANISE-style synthetic dataset (configs/synth/default.yaml)",
                      lambda o: __import__("hsi.synth.dataset", fromlist=["main"]).main(o)),
 }

@@ -11,18 +11,18 @@ scene frame (transform applied), so that they line up with the scene in Blender.
 - "bvh": `msq.io.save_bvh` (SMPL joint names, y-up, centimetres).
 - "glb": the scene (`scenes.export.scene_to_glb`, y-up, one node per instance) plus the body,
   written as glTF 2.0 JSON + binary buffer by this module (trimesh cannot write animations).
-  `mode="animated"` (default): a node-animated body, the capsule proxy of `hsi.body` (what is
-  scored is what you see) built from rigid parts under one root node "body" (which carries the
-  z-up -> y-up rotation): a sphere node per distinct capsule end point (taken from
-  `hsi.body.segments`: 20 joints, the 2 hand tips and the 4 ends of the raised foot capsules;
-  radius = the largest capsule radius meeting there) with a translation channel, and an open
-  cylinder node per bone (unit length along +y) with translation, rotation and scale channels.
+  `mode="animated"` (default): a node-animated body, the capsule proxy of `hsi.scoring.body_proxy`
+  (what is scored is what you see) built from rigid parts under one root node "body" (which carries
+  the z-up -> y-up rotation): a sphere node per distinct capsule end point (taken from
+  `hsi.scoring.body_proxy.segments`: 20 joints, the 2 hand tips and the 4 ends of the raised foot
+  capsules; radius = the largest capsule radius meeting there) with a translation channel, and an
+  open cylinder node per bone (unit length along +y) with translation, rotation and scale channels.
   At every frame the union of these parts is the union of the capsules (up to polygon sag). One
   animation "motion", LINEAR interpolation, key times k / fps; the nodes' static TRS is frame 0.
   Blender's glTF importer imports node animation as object animation. The file passes the
   Khronos glTF-Validator (2.0.0-dev.3.10) with no errors, warnings or hints.
-  `mode="frames"`: one static `hsi.body.body_mesh` node per `every`-th frame (default: about 30
-  bodies, the last frame included), a "ghost trail" for figures.
+  `mode="frames"`: one static `hsi.scoring.body_proxy.body_mesh` node per `every`-th frame
+  (default: about 30 bodies, the last frame included), a "ghost trail" for figures.
 - "json": the scores as JSON: numbers as floats (NaN/inf -> null), sorted keys, nested dicts and
   lists kept.
 """
@@ -41,13 +41,13 @@ import numpy as np
 import trimesh
 from scipy.spatial.transform import Rotation
 
-from hsi import body
 from hsi.plugins import get, register
-from msq.atomic import atomic_path, write_text_atomic
+from hsi.scoring import body_proxy as body
 from msq.axes import zup_to_yup
 from msq.io import save_bvh
 from msq.motion import Motion, MotionError
 from msq.skeleton import JOINT_NAMES
+from msq_hsi.atomic import atomic_path, write_atomic
 
 FORMATS = ("npz", "bvh", "glb", "json")
 SUFFIXES = {"npz": ".npz", "bvh": ".bvh", "glb": ".glb", "json": ".scores.json"}
@@ -139,7 +139,7 @@ def export_json(motion: Motion | None, path: str | os.PathLike, *,
     if scores is None:
         raise ValueError("the json exporter needs scores=")
     text = json.dumps(_plain(scores, ""), sort_keys=True, indent=2, allow_nan=False)
-    return write_text_atomic(path, text + "\n")
+    return write_atomic(path, text + "\n")
 
 
 # -- glTF / GLB --------------------------------------------------------------------------------
@@ -287,7 +287,8 @@ def _add_animated_body(g: _Gltf, joints: np.ndarray, fps: float, material: int) 
     the animation that moves them; returns the node ids."""
     start, end = body.segments(joints)  # (T, K, 3)
     # the capsules' distinct end points, taken from the proxy itself (so hand tips, raised feet
-    # or any later change of hsi.body carry over); one that follows a joint is named after it
+    # or any later change of hsi.scoring.body_proxy carry over); one that follows a joint is named
+    # after it
     points: list[np.ndarray] = []
     names: list[str] = []
 

@@ -32,7 +32,7 @@ KINDS: tuple[str, ...] = ("scene_loader", "scorer", "sampler_hook", "planner", "
 # modules whose import registers built-ins of a kind; imported on the first lookup of that kind
 # (they import this module, so they cannot be imported at the top of it)
 _BUILTIN_MODULES: dict[str, tuple[str, ...]] = {
-    "scorer": ("hsi.scoring",),
+    "scorer": ("hsi.scoring.scorer",),
     "exporter": ("hsi.export",),
 }
 
@@ -220,7 +220,7 @@ def _load_scannet(path: str, **options: Any) -> Any:
 @register("scene_loader", "mesh")
 def _load_mesh(path: str, **options: Any) -> Any:
     """A PLY / OBJ / GLB / glTF mesh file (`scenes.loaders.load_mesh`)."""
-    from scenes.loaders import load_mesh
+    from scenes.mesh_io import load_mesh
 
     return load_mesh(path, **options)
 
@@ -244,7 +244,7 @@ def _load_layout(path: str, **options: Any) -> Any:
 @register("scene_loader", "demo")
 def _load_demo(name: str, **options: Any) -> Any:
     """A built-in procedural room, e.g. "demo:living_room" (`scenes.procedural.demo_scene`)."""
-    from scenes.procedural import demo_scene
+    from scenes.demo import demo_scene
 
     return demo_scene(name if name.startswith("demo:") else f"demo:{name}", **options)
 

@@ -79,11 +79,11 @@ COMMANDS = {
                     "(configs/edit.yaml)", lambda o: _tasks().edit_main(o)),
     "train-tokenizer": Command("train the MSQ tokenizer: data=DIR out=DIR steps=N "
                                "[representation=h3d263|joints66] (configs/train/tokenizer.yaml)",
-                               lambda o: __import__("msq.train.tokenizer",
+                               lambda o: __import__("msq.train.train_tokenizer",
                                                     fromlist=["main"]).main(o)),
     "train-transformer": Command("train the masked transformer: data=DIR out=DIR steps=N "
                                  "[task=t2m|edit] (configs/train/transformer.yaml)",
-                                 lambda o: __import__("msq.train.transformer",
+                                 lambda o: __import__("msq.train.train_transformer",
                                                       fromlist=["main"]).main(o)),
     "evaluate-tasks": Command("the motion-task table (t2m, control, inpainting, editing): "
                               "[checkpoint=DIR edit_checkpoint=DIR|null limit=N out=STEM "
@@ -91,7 +91,8 @@ COMMANDS = {
                               lambda o: __import__("msq.eval.tasks", fromlist=["main"]).main(o)),
     "train-evaluator": Command("train the text-motion evaluator: data=DIR heldout=DIR out=DIR "
                                "(configs/eval/evaluator.yaml)",
-                               lambda o: __import__("msq.eval.train", fromlist=["main"]).main(o)),
+                               lambda o: __import__("msq.eval.train_evaluator",
+                                                    fromlist=["main"]).main(o)),
     "reconstruct": Command("tokenize and decode a motion: checkpoint=DIR input=FILE.bvh|.npz "
                            "[out=FILE.npz] [fps=F] [render=SIDE.mp4]; prints MPJPE",
                            lambda o: __import__("msq.train.evaluate",

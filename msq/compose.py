@@ -235,7 +235,7 @@ def main(overrides: Sequence[str]) -> None:
     motion = Motion(joints=joints, fps=tokenizer.fps, text=cfg.text or
                     f"{cfg.mode} composition ({how})", meta=meta)
     if cfg.video:
-        from msq.video import write_video
+        from msq.skeleton_video import write_video
 
         write_video(motion.joints, cfg.video, motion.fps, title=motion.text)
     out = motion.save(cfg.out)

@@ -9,15 +9,11 @@ from __future__ import annotations
 import sys
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
-from pathlib import Path
 from typing import Any, TypeVar
 
 from omegaconf import OmegaConf
 
-REPO_ROOT = Path(__file__).resolve().parents[1]
-CONFIG_DIR = REPO_ROOT / "configs"
-# the real data beside the project (../shared/data); absent in a user's fresh clone
-SHARED_DATA = REPO_ROOT.parent / "shared" / "data"
+from msq_hsi.paths import config_dir
 
 T = TypeVar("T")
 
@@ -37,7 +33,7 @@ def compose(config_name: str, overrides: Sequence[str], schema: type[T]) -> T:
     if bad:
         raise ConfigError(f"expected key=value overrides, got {bad}")
     try:
-        with initialize_config_dir(config_dir=str(CONFIG_DIR), version_base="1.3"):
+        with initialize_config_dir(config_dir=str(config_dir()), version_base="1.3"):
             cfg = hydra_compose(config_name=config_name, overrides=list(overrides))
         merged = OmegaConf.merge(OmegaConf.structured(schema), cfg)
     except (HydraException, ValueError, KeyError) as err:

@@ -15,8 +15,8 @@ from typing import Any
 
 import numpy as np
 
-from msq.atomic import atomic_path
 from msq.skeleton import NUM_JOINTS
+from msq_hsi.atomic import atomic_path
 
 
 class MotionError(ValueError):

@@ -1,5 +1,5 @@
 """Matplotlib figures of skeletons: a strip of key frames in 3-D, for quick looks and READMEs.
-(Videos of motion in scenes are `hsi.render`'s job.)"""
+(Videos of motion in scenes are `hsi.render.renderer`'s job.)"""
 
 from __future__ import annotations
 
@@ -8,8 +8,8 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from msq.atomic import atomic_path
 from msq.skeleton import KINEMATIC_CHAINS
+from msq_hsi.atomic import atomic_path
 
 CHAIN_COLOURS = ("#d62728", "#1f77b4", "#333333", "#ff7f0e", "#2ca02c")
 

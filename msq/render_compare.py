@@ -18,9 +18,9 @@ from pathlib import Path
 
 import numpy as np
 
-from msq.atomic import atomic_path
 from msq.motion import validate_fps, validate_joints
 from msq.skeleton import KINEMATIC_CHAINS
+from msq_hsi.atomic import atomic_path
 
 CHAIN_COLOURS = ("#d62728", "#1f77b4", "#333333", "#ff7f0e", "#2ca02c")
 HEADER_FRACTION = 0.14  # top share of the frame holding the title and panel labels

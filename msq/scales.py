@@ -30,11 +30,11 @@ import numpy as np
 import yaml
 
 from msq.skeleton import BODY_PARTS, LOWER_BODY, UPPER_BODY
+from msq_hsi.paths import config_file
 
 if TYPE_CHECKING:  # runtime needs only `channel_joint` / `channels`, so no import cycle risk
     from msq.representation.base import Representation
 
-CONFIG_DIR = Path(__file__).resolve().parents[1] / "configs" / "scales"
 PRESET_NAMES: tuple[str, ...] = ("2", "4", "6", "8")
 DEFAULT_PRESET = "6"
 ALL_PARTS: tuple[str, ...] = tuple(BODY_PARTS)  # canonical order: pelvis, torso, legs, arms, head
@@ -237,7 +237,7 @@ class ScalePreset:
 
 @cache
 def _builtin_preset(name: str) -> ScalePreset:
-    path = CONFIG_DIR / f"{name}.yaml"
+    path = config_file("scales", f"{name}.yaml")
     if not path.is_file():
         raise ScaleConfigError(
             f"built-in scale preset {name!r} not found at {path} (configs/ is read from the "

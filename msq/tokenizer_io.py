@@ -12,10 +12,10 @@ import torch
 from safetensors import safe_open
 from safetensors.torch import save as save_safetensors
 
-from msq.atomic import atomic_path, write_text_atomic
 from msq.representation import available_representations
 from msq.scales import ScaleConfigError, ScalePreset, get_scale_preset
 from msq.tokenizer import MSQTokenizer, TokenizerConfig
+from msq_hsi.atomic import atomic_path, write_atomic
 
 CONFIG_NAME = "config.json"
 WEIGHTS_NAME = "model.safetensors"
@@ -36,7 +36,7 @@ def save_tokenizer(model: MSQTokenizer, directory: str | os.PathLike) -> Path:
     payload = {"format": FORMAT, "format_version": 1, "config": asdict(model.config),
                "scale_preset": model.preset.to_dict(), "feature_dim": model.dim,
                "num_parameters": model.num_parameters()}
-    write_text_atomic(directory / CONFIG_NAME, json.dumps(payload, indent=2) + "\n")
+    write_atomic(directory / CONFIG_NAME, json.dumps(payload, indent=2) + "\n")
     return directory
 
 

@@ -23,11 +23,11 @@ from safetensors import safe_open
 from safetensors.torch import save as save_safetensors
 from torch import nn
 
-from msq.atomic import atomic_path, write_text_atomic
 from msq.length import LengthConfig, LengthEstimator
 from msq.tokenizer import MSQTokenizer
 from msq.tokenizer_io import CheckpointError
 from msq.transformer import MaskedTransformer, TransformerConfig
+from msq_hsi.atomic import atomic_path, write_atomic
 
 FORMAT = "msq-generator"
 CONFIG_NAME = "config.json"
@@ -76,7 +76,7 @@ def save_generator(directory: str | os.PathLike, gen: Generator) -> Path:
                "length": gen.length.config.to_dict() if gen.length is not None else None,
                "text_model": gen.text_model, "meta": gen.meta,
                "num_parameters": gen.transformer.num_parameters()}
-    write_text_atomic(directory / CONFIG_NAME, json.dumps(payload, indent=2) + "\n")
+    write_atomic(directory / CONFIG_NAME, json.dumps(payload, indent=2) + "\n")
     return directory
 
 

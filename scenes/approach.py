@@ -4,9 +4,8 @@ Yaw convention: yaw is the body's heading about +z, counter-clockwise, with yaw 
 project's canonical motion frame); the facing direction is `heading(yaw) = (-sin yaw, cos yaw)`.
 Objects placed by a layout have their front along their local +y, i.e. `heading(object_yaw)`.
 
-Poses are chosen on a `scenes.navigation.OccupancyGrid`; every name here is also importable from
-`scenes.navigation`, which re-exports them (so this module imports it only inside
-`approach_pose`).
+Poses are chosen on a `scenes.navigation.OccupancyGrid` (this module sits above navigation and
+imports it; navigation imports nothing from here).
 """
 
 from __future__ import annotations
@@ -17,8 +16,9 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from scenes.navigation import NavigationConfig, NavigationError, NoPathError, OccupancyGrid
+
 if TYPE_CHECKING:
-    from scenes.navigation import NavigationConfig, OccupancyGrid
     from scenes.scene import Scene
 
 
@@ -91,8 +91,6 @@ def approach_pose(scene: Scene, instance_id: int, mode: str = "stand",
     body turns by pi (to `yaw + pi`) and sits. When all are blocked (a chair tucked under a
     table), the free cell nearest to the first candidate within `search` m. With `start_xy`,
     only spots reachable from it count. `NavigationError` when nothing is free."""
-    from scenes.navigation import NavigationConfig, NavigationError, NoPathError, OccupancyGrid
-
     if mode not in ("stand", "sit"):
         raise ValueError(f"mode must be 'stand' or 'sit', got {mode!r}")
     cfg = config or NavigationConfig()

@@ -20,8 +20,8 @@ from typing import Any
 import numpy as np
 import trimesh
 
-from scenes.atomic import atomic_write
-from scenes.loaders import Y_UP_TO_Z_UP
+from msq_hsi.atomic import write_atomic
+from scenes.mesh_io import Y_UP_TO_Z_UP
 from scenes.scene import Scene
 
 # the inverse of the loader's y-up -> z-up rotation (a rotation, so its transpose)
@@ -66,7 +66,7 @@ def export_glb(scene: Scene, path: str | os.PathLike, y_up: bool = True) -> Path
     if path.suffix.lower() != ".glb":
         path = path.with_suffix(".glb")
     path.parent.mkdir(parents=True, exist_ok=True)
-    return atomic_write(path, scene_to_glb(scene, y_up))
+    return write_atomic(path, scene_to_glb(scene, y_up))
 
 
 def export_scannet(scene: Scene, folder: str | os.PathLike, scene_id: str = "scene0000_00",

@@ -34,10 +34,10 @@ from typing import Any
 import numpy as np
 import trimesh
 
+from msq_hsi.atomic import write_atomic
 from scenes import furniture, models
-from scenes.atomic import atomic_write
 from scenes.labels import nyu40_id
-from scenes.loaders import GREY, vertex_colours
+from scenes.mesh_io import GREY, vertex_colours
 from scenes.scene import Instance, OrientedBox, Scene, SceneError
 
 WALLS = ("south", "north", "west", "east")
@@ -143,7 +143,7 @@ class Layout:
     def save(self, path: str | os.PathLike) -> Path:
         path = Path(path)
         path.parent.mkdir(parents=True, exist_ok=True)
-        return atomic_write(path, self.to_json())
+        return write_atomic(path, self.to_json())
 
 
 # -- parsing with field-level errors --------------------------------------------------------------

@@ -1,313 +1,161 @@
-"""Scene loaders: `load_scene` dispatches on the source, `load_mesh` reads any mesh file trimesh
-reads (PLY, OBJ, GLB/glTF, STL, OFF); the fast PLY reader/writer is `scenes.ply` (`read_ply` and
-`write_ply` are re-exported here).
+"""Which loader reads which scene source: the one dispatcher of the project.
 
-`load_scene` accepts "demo:<name>" (`scenes.procedural.demo_scene`), a `.scene.npz`
-(`Scene.load`), a layout `.json` (`scenes.layout.load_layout`), a ScanNet scene folder or its
-`<scene>_vh_clean_2[.labels].ply` (`scenes.scannet.load_scannet`), and mesh files (`load_mesh`).
-Bad input gets a specific error: `FileNotFoundError` naming the file, `UnknownFormatError`
-listing what is supported, `PointCloudError`, `EmptySceneError`, `NonFiniteVertexError` (all but
-the first are `SceneError`s), and a `TypeError` naming options the chosen loader does not take.
+Each loader is a `SceneLoader`: a name, the function, and the forms it declares: name prefixes
+("demo:"), file-name endings (".ply", "_vh_clean_2.ply"), and whether it takes folders (a test on
+the folder). `choose_loader(source, loaders)` picks the most specific declaration that matches: a
+prefix, else the longest matching ending, else a folder test; a tie goes to the earlier loader.
+`load_scene` runs it with the built-in table `BUILTIN_LOADERS`; `hsi.plugins` runs the same
+dispatcher over its registry, so a third-party `scene_loader` that declares ".e57" is reached by
+every command that loads scenes.
 
-Mesh files are read once for both `load_mesh` (a `Scene`) and `scenes.models.load_mesh_file`
-(one mesh in the furniture frame): `open_mesh_file` (referenced files that are missing warn with
-`MissingTextureWarning`), `mesh_parts` (node transforms applied, textures sampled to vertex
-colours by `vertex_colours`) and `join_parts`.
+Built-ins: "demo:<name>" (`scenes.demo.demo_scene`), a `.scene.npz` (`Scene.load`), a layout
+`.json` (`scenes.layout.load_layout`), a ScanNet scene folder or its
+`<scene>_vh_clean_2[.labels].ply` (`scenes.scannet.load_scannet`), mesh files
+(`scenes.mesh_io.load_mesh`). Bad input: `FileNotFoundError` naming the file,
+`UnknownFormatError` listing every declared form, and a `TypeError` naming options the chosen
+loader does not take.
 """
 
 from __future__ import annotations
 
 import inspect
 import os
-import re
-import warnings
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, NamedTuple
+from typing import Any
 
-import numpy as np
-import trimesh
-
-from scenes.labels import NYU40_ID, nyu40_id
-from scenes.ply import read_ply, write_ply  # noqa: F401  (re-exported: their old home)
-from scenes.scene import Instance, Scene, SceneError
-
-MESH_SUFFIXES = (".ply", ".obj", ".glb", ".gltf", ".stl", ".off")
-SUPPORTED = ("demo:<name>", "<scannet scene folder>", "_vh_clean_2.ply", ".scene.npz",
-             ".json (layout)", *MESH_SUFFIXES)
-# glTF (and Sweet Home 3D) is y-up with the asset's front towards +z. The proper rotation
-# (x, y, z) -> (-x, z, y) takes up to +z and that front to +y, the project's facing convention
-# (msq.axes uses the same map for motion, so scenes and motions exported together agree).
-Y_UP_TO_Z_UP = np.array([[-1.0, 0, 0, 0], [0, 0, 1, 0], [0, 1, 0, 0], [0, 0, 0, 1]])
-GREY = (160, 160, 160, 255)
+from scenes.mesh_io import MESH_SUFFIXES, UnknownFormatError
+from scenes.scene import Scene
 
 
-class UnknownFormatError(SceneError):
-    """A path whose format no loader reads (the message lists the supported ones)."""
+@dataclass(frozen=True)
+class SceneLoader:
+    """A loader and the sources it declares it reads (module docstring)."""
+
+    name: str
+    load: Callable[..., Scene]
+    prefixes: tuple[str, ...] = ()
+    suffixes: tuple[str, ...] = ()
+    folders: Callable[[Path], bool] | None = None
+    folder_form: str = "<folder>"      # the folders it takes, in words (error messages)
+
+    def match(self, source: str | os.PathLike) -> int:
+        """How specifically this loader claims `source`: 0 = not at all; a prefix beats any
+        ending; a longer ending beats a shorter one; a folder test is the weakest claim."""
+        text = str(source)
+        if any(text.startswith(p) for p in self.prefixes):
+            return 10_000
+        path = Path(text)
+        name = path.name.lower()
+        if path.is_dir():
+            return 1 if self.folders is not None and self.folders(path) else 0
+        lengths = [len(s) for s in self.suffixes if name.endswith(s.lower())]
+        return 1 + max(lengths) if lengths else 0
+
+    def forms(self) -> list[str]:
+        """The declared forms in words, for error messages."""
+        out = [f"{p}<name>" for p in self.prefixes] + list(self.suffixes)
+        return out + ([self.folder_form] if self.folders is not None else [])
 
 
-class PointCloudError(SceneError):
-    """A file with points but no faces: scenes need a mesh."""
+def _demo(name: str, **options: Any) -> Scene:
+    from scenes.demo import demo_scene
+
+    return call_loader(demo_scene, name, options)
 
 
-class EmptySceneError(SceneError):
-    """A file without any triangle."""
+def _npz(path: str | os.PathLike, **options: Any) -> Scene:
+    return call_loader(Scene.load, path, options)
 
 
-class NonFiniteVertexError(SceneError):
-    """A vertex coordinate that is NaN or infinite."""
+def _layout(path: str | os.PathLike, **options: Any) -> Scene:
+    from scenes.layout import load_layout
+
+    return call_loader(load_layout, path, options)
 
 
-class MissingTextureWarning(UserWarning):
-    """Texture or material files a model references but that are absent (the model loads
-    without them). `scenes.models.MissingTextureWarning` is this class."""
+def _scannet(path: str | os.PathLike, **options: Any) -> Scene:
+    from scenes.scannet import load_scannet
+
+    p = Path(path)
+    if p.name.lower().endswith((".aggregation.json", ".segs.json")):
+        p = p.parent  # an annotation file stands for its scene folder
+    return call_loader(load_scannet, p, options)
 
 
-def load_scene(path_or_name: str | os.PathLike, **options: Any) -> Scene:
-    """A `Scene` from any supported source (module docstring); `options` go to the loader, and
-    options it does not take are a `TypeError` naming them and the ones it does."""
-    if isinstance(path_or_name, str) and path_or_name.startswith("demo:"):
-        from scenes.procedural import demo_scene
+def _is_scannet(folder: Path) -> bool:
+    from scenes.scannet import is_scannet
 
-        return _call(demo_scene, path_or_name, options)
-    path = Path(path_or_name)
-    if not path.exists():
-        raise FileNotFoundError(f"scene not found: {path}")
-    name = path.name.lower()
-    if path.is_dir() or name.endswith((".aggregation.json", ".segs.json")):
-        from scenes.scannet import is_scannet, load_scannet
-
-        folder = path if path.is_dir() else path.parent
-        if is_scannet(folder):
-            return _call(load_scannet, folder, options)
-        raise UnknownFormatError(f"{path}: not a ScanNet scene folder (no <scene>_vh_clean_2.ply);"
-                                 f" supported: {', '.join(SUPPORTED)}")
-    if name.endswith("_vh_clean_2.ply") or name.endswith("_vh_clean_2.labels.ply"):
-        from scenes.scannet import load_scannet
-
-        return _call(load_scannet, path, options)
-    if name.endswith(".npz"):
-        return _call(Scene.load, path, options)
-    if name.endswith(".json"):
-        from scenes.layout import load_layout
-
-        return _call(load_layout, path, options)
-    if path.suffix.lower() in MESH_SUFFIXES:
-        return _call(load_mesh, path, options)
-    raise UnknownFormatError(f"{path}: unknown scene format {path.suffix or '(no suffix)'!r}; "
-                             f"supported: {', '.join(SUPPORTED)}")
+    return is_scannet(folder)
 
 
-def _call(loader: Callable[..., Scene], source: Any, options: dict[str, Any]) -> Scene:
-    """`loader(source, **options)`; options it has no parameter for are a TypeError that names
+def _mesh(path: str | os.PathLike, **options: Any) -> Scene:
+    from scenes.mesh_io import load_mesh
+
+    return call_loader(load_mesh, path, options)
+
+
+BUILTIN_LOADERS: tuple[SceneLoader, ...] = (
+    SceneLoader("demo", _demo, prefixes=("demo:",)),
+    SceneLoader("scannet", _scannet, suffixes=("_vh_clean_2.ply", "_vh_clean_2.labels.ply",
+                                               ".aggregation.json", ".segs.json"),
+                folders=_is_scannet, folder_form="<ScanNet scene folder>"),
+    SceneLoader("npz", _npz, suffixes=(".npz",)),
+    SceneLoader("layout", _layout, suffixes=(".json",)),
+    SceneLoader("mesh", _mesh, suffixes=MESH_SUFFIXES),
+)
+
+
+def supported_forms(loaders: Sequence[SceneLoader] = BUILTIN_LOADERS) -> list[str]:
+    """Every declared form of `loaders`, once each, in table order."""
+    return list(dict.fromkeys(f for loader in loaders for f in loader.forms()))
+
+
+def choose_loader(source: str | os.PathLike, loaders: Sequence[SceneLoader] = BUILTIN_LOADERS
+                  ) -> SceneLoader:
+    """The loader of `loaders` that claims `source` most specifically (module docstring)."""
+    text = str(source)
+    if not any(text.startswith(p) for loader in loaders for p in loader.prefixes):
+        path = Path(text)
+        if not path.exists():
+            raise FileNotFoundError(f"scene not found: {path}")
+    scores = [loader.match(source) for loader in loaders]
+    best = max(range(len(loaders)), key=lambda i: (scores[i], -i), default=None)
+    if best is None or scores[best] == 0:
+        path = Path(text)
+        folders = [x.folder_form for x in loaders if x.folders is not None]
+        what = (f"not a {' or '.join(f.strip('<>') for f in folders) or 'scene folder'} "
+                "that a loader reads (a ScanNet scene folder holds <scene>_vh_clean_2.ply)"
+                if path.is_dir() else f"unknown scene format {path.suffix or '(no suffix)'!r}")
+        raise UnknownFormatError(f"{source}: {what}; supported: "
+                                 f"{', '.join(supported_forms(loaders))}")
+    return loaders[best]
+
+
+def load_scene(source: str | os.PathLike, loader: str | None = None, *,
+               loaders: Sequence[SceneLoader] = BUILTIN_LOADERS, **options: Any) -> Scene:
+    """A `Scene` from any declared source; `loader` names one of `loaders` instead of choosing
+    by the source's form. `options` go to the loader; ones it does not take are a `TypeError`."""
+    if loader is None:
+        chosen = choose_loader(source, loaders)
+    else:
+        named = {x.name: x for x in loaders}
+        if loader not in named:
+            raise UnknownFormatError(f"unknown scene loader {loader!r}; available: "
+                                     f"{', '.join(named)}")
+        chosen = named[loader]
+    return chosen.load(source, **options)
+
+
+def call_loader(fn: Callable[..., Scene], source: Any, options: dict[str, Any]) -> Scene:
+    """`fn(source, **options)`; options it has no parameter for are a TypeError that names
     them, the source and the options the loader takes."""
-    params = list(inspect.signature(loader).parameters.values())
+    params = list(inspect.signature(fn).parameters.values())
     if not any(p.kind is p.VAR_KEYWORD for p in params):
         takes = [p.name for p in params[1:] if p.kind in (p.POSITIONAL_OR_KEYWORD, p.KEYWORD_ONLY)]
         if unknown := sorted(set(options) - set(takes)):
-            name = f"{loader.__module__}.{loader.__qualname__}"
+            name = f"{fn.__module__}.{fn.__qualname__}"
             raise TypeError(f"load_scene({str(source)!r}): {name} does not take the option(s) "
                             f"{unknown}; it takes {takes or 'no options'}")
-    return loader(source, **options)
-
-
-def load_mesh(path: str | os.PathLike, y_up: bool | None = None, label: str | None = None, *,
-              split: bool | None = None, ground: bool = True) -> Scene:
-    """A mesh file as a `Scene` with labelled instances.
-
-    - `y_up`: the file is y-up and is rotated to z-up; default True for .gltf/.glb (the glTF
-      convention), False otherwise.
-    - Instances: `split=False` makes the whole file one instance labelled `label` (default: the
-      file stem without a Poly Haven resolution suffix such as "_1k"). `split=True` makes one
-      instance per geometry node, labelled by the node name. `split=None` (default): OBJ, PLY,
-      STL and OFF files are one object (their groups are material parts); a glTF scene gets
-      one instance per top-level node, where a node named `<other>_<part>` after another
-      top-level node `<other>` is a part of it (a cabinet's doors and drawers), and a file that
-      comes out as one object is labelled as with `split=False`.
-    - `ground`: translate so the lowest vertex is at z = 0 (the floor).
-    Vertex colours are kept; textures become vertex colours (`visual.to_color()`), else grey.
-    Missing texture files give one `MissingTextureWarning` naming them."""
-    path = Path(path)
-    if not path.is_file():
-        raise FileNotFoundError(f"mesh file not found: {path}")
-    suffix = path.suffix.lower()
-    if suffix not in MESH_SUFFIXES:
-        raise UnknownFormatError(f"{path}: unknown mesh format {suffix!r}; supported: "
-                                 f"{', '.join(MESH_SUFFIXES)}")
-    is_gltf = suffix in (".gltf", ".glb")
-    y_up = is_gltf if y_up is None else y_up
-    kwargs = {"split_object": True, "group_material": False} if suffix == ".obj" and split else {}
-    loaded, missing = open_mesh_file(path, **kwargs)
-    parts, points = mesh_parts(loaded)
-    if not parts:
-        if points:
-            raise PointCloudError(f"{path}: a point cloud ({points} points, no faces); "
-                                  f"a mesh is needed")
-        raise EmptySceneError(f"{path}: no triangles in the file (an empty scene)")
-
-    if split:
-        key = [p.name for p in parts]
-    elif split is None and is_gltf:
-        key = _merge_parts([p.top for p in parts])
-    else:
-        key = [""] * len(parts)
-    vertices, faces, colours = join_parts(parts)
-    check_vertices(vertices, path)
-    if y_up:
-        vertices = vertices @ Y_UP_TO_Z_UP[:3, :3].T
-    shift = np.array([0.0, 0.0, -vertices[:, 2].min() if ground else 0.0])
-    vertices = vertices + shift
-
-    names = list(dict.fromkeys(key))
-    face_code = np.repeat([names.index(k) for k in key], [len(p.faces) for p in parts])
-    instances = []
-    for k, name in enumerate(names):
-        text = (label or clean_label(path.stem)) if len(names) == 1 else clean_label(name)
-        instances.append(Instance(id=k, label=text, nyu40=guess_nyu40(text),
-                                  faces=np.flatnonzero(face_code == k)))
-    mesh = trimesh.Trimesh(vertices, faces, vertex_colors=colours, process=False)
-    meta = {"source": str(path), "format": suffix.lstrip("."), "y_up": bool(y_up),
-            "translation": shift.tolist(), "missing_textures": missing}
-    return Scene(mesh, instances, name=clean_label(path.stem), meta=meta)
-
-
-# -- reading mesh files (shared with scenes.models.load_mesh_file) -----------------------------
-class MeshPart(NamedTuple):
-    """One geometry node of a loaded file: its top-level node's name, its own name (the
-    top-level name instead when it is named after it: a part), vertices `(V, 3)` in the file's
-    frame (node transform applied), faces `(F, 3)`, RGBA `(V, 4)`."""
-
-    top: str
-    name: str
-    vertices: np.ndarray
-    faces: np.ndarray
-    colours: np.ndarray
-
-
-def open_mesh_file(path: str | os.PathLike, **kwargs: Any) -> tuple[trimesh.Scene, list[str]]:
-    """`trimesh.load_scene(path, process=False, **kwargs)` and the names of the files it
-    references but lacks. A missing buffer (nothing loads) is `FileNotFoundError` naming it,
-    another parser failure a `SceneError`; missing textures or materials give one
-    `MissingTextureWarning` (attributed to the caller's caller: the public loader's caller)."""
-    path = Path(path)
-    if not path.is_file():
-        raise FileNotFoundError(f"mesh file not found: {path}")
-    resolver = _RecordingResolver(path)
-    try:
-        loaded = trimesh.load_scene(str(path), resolver=resolver, process=False, **kwargs)
-    except Exception as exc:  # any parser failure: name the file (and a missing buffer)
-        if resolver.missing:
-            raise FileNotFoundError(f"{path}: referenced file(s) missing: "
-                                    f"{', '.join(resolver.missing)}") from exc
-        raise SceneError(f"{path}: could not be read as {path.suffix.lower()} ({exc})") from exc
-    if resolver.missing:
-        warnings.warn(f"{path.name}: missing texture or material file(s) "
-                      f"{', '.join(resolver.missing)}; loaded without them",
-                      MissingTextureWarning, stacklevel=3)
-    return loaded, resolver.missing
-
-
-def mesh_parts(loaded: trimesh.Scene) -> tuple[list[MeshPart], int]:
-    """The triangle meshes of a loaded scene, one `MeshPart` per geometry node in graph order,
-    and the number of vertices of geometry without faces (point clouds, paths)."""
-    graph = loaded.graph
-    parents = graph.transforms.parents
-    parts, points = [], 0
-    for node in graph.nodes_geometry:
-        transform, geom_name = graph[node]
-        geom = loaded.geometry[geom_name]
-        if not isinstance(geom, trimesh.Trimesh) or len(geom.faces) == 0:
-            points += len(getattr(geom, "vertices", ()))
-            continue
-        top = node
-        while parents.get(top, graph.base_frame) != graph.base_frame:
-            top = parents[top]
-        part_name = node if node == top or not node.startswith(top) else top
-        verts = trimesh.transform_points(np.asarray(geom.vertices, np.float64), transform)
-        faces = np.asarray(geom.faces, np.int64)
-        if trimesh.transformations.flips_winding(transform):  # a mirroring node: keep normals out
-            faces = np.fliplr(faces)
-        parts.append(MeshPart(top, part_name, verts, faces, vertex_colours(geom)))
-    return parts, points
-
-
-def join_parts(parts: list[MeshPart]) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Vertices `(V, 3)`, faces `(F, 3)` (re-indexed) and colours `(V, 4)` of all parts."""
-    offsets = np.cumsum([0] + [len(p.vertices) for p in parts])
-    faces = np.concatenate([p.faces + o for p, o in zip(parts, offsets, strict=False)])
-    return (np.concatenate([p.vertices for p in parts]), faces,
-            np.concatenate([p.colours for p in parts]))
-
-
-def vertex_colours(geom: trimesh.Trimesh, default: tuple[int, ...] = GREY) -> np.ndarray:
-    """`(V, 4)` uint8 vertex colours of a trimesh geometry: vertex or face colours, a texture
-    sampled at the UVs (or its material colour), else `default` (RGB or RGBA) everywhere."""
-    visual = geom.visual
-    try:
-        if getattr(visual, "kind", None) == "texture":
-            visual = visual.to_color()
-        if getattr(visual, "kind", None) in ("vertex", "face"):
-            rgba = np.asarray(visual.vertex_colors, np.uint8)
-            if rgba.shape == (len(geom.vertices), 4):
-                return rgba
-    except Exception:  # texture without UVs or an unreadable image: the default, as documented
-        pass
-    rgba = (*default, 255)[:4]
-    return np.tile(np.array(rgba, np.uint8), (len(geom.vertices), 1))
-
-
-class _RecordingResolver(trimesh.resolvers.FilePathResolver):
-    """Resolves files beside the model and remembers the names it could not find."""
-
-    def __init__(self, source: Path) -> None:
-        super().__init__(str(source))
-        self.missing: list[str] = []
-
-    def get(self, name: str) -> bytes:
-        try:
-            return super().get(name)
-        except FileNotFoundError:
-            if name not in self.missing:
-                self.missing.append(name)
-            raise
-
-
-def _merge_parts(names: list[str]) -> list[str]:
-    """Map each top-level node name to its object: `cab_door_01` -> `cab` when `cab` exists."""
-    unique = set(names)
-
-    def root(name: str) -> str:
-        owners = [o for o in unique if o != name and re.match(re.escape(o) + r"[_\- ]", name)]
-        return min(owners, key=len) if owners else name
-
-    return [root(n) for n in names]
-
-
-def clean_label(name: str) -> str:
-    """A label from a file stem or node name: drops a resolution suffix ("_1k", "_4k") and
-    Blender's duplicate suffix (".001")."""
-    name = re.sub(r"\.\d{3}$", "", name.strip())
-    return re.sub(r"[_\-]\d+k$", "", name, flags=re.IGNORECASE) or name
-
-
-def guess_nyu40(label: str) -> int:
-    """NYU40 id of a free label: the whole label, else its last word or word pair naming a
-    class ("painted_wooden_stool" -> chair, "wooden_bookshelf_worn" -> bookshelf); plurals are
-    tried singular. Falls back to otherfurniture (39)."""
-    words = [w for w in re.split(r"[^a-z]+", label.lower()) if w]
-    phrases = [" ".join(words)] + [" ".join(words[i:i + n]) for n in (2, 1)
-                                   for i in range(len(words) - n, -1, -1)]
-    for phrase in phrases:
-        for cand in (phrase, phrase[:-1] if phrase.endswith("s") else None):
-            if cand and (nyu40_id(cand) != NYU40_ID["otherfurniture"] or cand == "otherfurniture"):
-                return nyu40_id(cand)
-    return NYU40_ID["otherfurniture"]
-
-
-def check_vertices(vertices: np.ndarray, source: Any) -> None:
-    """Raise `NonFiniteVertexError` naming the first vertex `(V, 3)` that is NaN or infinite."""
-    bad = ~np.isfinite(vertices).all(axis=1)
-    if bad.any():
-        k = int(np.flatnonzero(bad)[0])
-        raise NonFiniteVertexError(f"{source}: vertex {k} is not finite ({vertices[k].tolist()});"
-                                   f" {int(bad.sum())} such vertices")
+    return fn(source, **options)

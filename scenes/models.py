@@ -24,18 +24,11 @@ from pathlib import Path
 import numpy as np
 import trimesh
 
+from msq_hsi.paths import DATA_ENV, data_root
 from scenes.furniture import Support
 from scenes.labels import nyu40_id
-from scenes.loaders import (
-    Y_UP_TO_Z_UP,
-    MissingTextureWarning,  # noqa: F401  (re-exported: the one class, defined in scenes.loaders)
-    join_parts,
-    mesh_parts,
-    open_mesh_file,
-)
+from scenes.mesh_io import Y_UP_TO_Z_UP, join_parts, mesh_parts, open_mesh_file
 
-DEFAULT_DATA_ROOT = Path(__file__).resolve().parents[1].parent / "shared" / "data"
-DATA_ENV = "MSQ_HSI_DATA"  # overrides DEFAULT_DATA_ROOT
 SH3D_DIR = Path("/usr/share/sweethome3d/furniture")
 SH3D_ENV = "MSQ_HSI_SH3D_DIR"  # overrides SH3D_DIR
 # Poly Haven model -> the furniture label it gets in a scene
@@ -51,11 +44,6 @@ _LIE = {"sofa", "bed"}
 
 class ModelNotAvailable(FileNotFoundError):
     """A model source that is not on this machine (folder absent, package not installed)."""
-
-
-def data_root(root: str | os.PathLike | None = None) -> Path:
-    """The shared data folder: `root`, else $MSQ_HSI_DATA, else ../shared/data beside the repo."""
-    return Path(root or os.environ.get(DATA_ENV) or DEFAULT_DATA_ROOT)
 
 
 # -- meshes from files ----------------------------------------------------------------------------

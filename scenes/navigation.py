@@ -23,7 +23,7 @@ heapq), shortcuts the cell path by line of sight on the grid (checked at 1/8-cel
 resamples it at even arc-length steps; its first and last points are the exact start and goal.
 
 Approach poses next to objects (`approach_pose`, `object_front`) and the yaw helpers (`heading`,
-`yaw_of`) live in `scenes.approach` and are re-exported here.
+`yaw_of`) live in `scenes.approach`, one floor up (it imports this module).
 """
 
 from __future__ import annotations
@@ -40,13 +40,11 @@ import numpy as np
 import yaml
 from scipy import ndimage
 
-# re-exported (their old home); scenes.approach imports this module only inside approach_pose
-from scenes.approach import approach_pose, heading, object_front, yaw_of  # noqa: F401
+from msq_hsi.paths import config_file
 
 if TYPE_CHECKING:
     from scenes.scene import Scene
 
-CONFIG_DIR = Path(__file__).resolve().parents[1] / "configs" / "navigation"
 FLOOR_NYU40 = 2
 SQRT2 = math.sqrt(2.0)
 
@@ -93,7 +91,7 @@ class NavigationConfig:
         if not isinstance(source, Mapping):
             path = Path(source)
             if not path.suffix and not path.exists():
-                path = CONFIG_DIR / f"{source}.yaml"
+                path = config_file("navigation", f"{source}.yaml")
             if not path.is_file():
                 raise NavigationError(f"navigation config {str(source)!r} not found ({path})")
             source = yaml.safe_load(path.read_text()) or {}

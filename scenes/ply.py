@@ -9,7 +9,7 @@ from typing import Any
 
 import numpy as np
 
-from scenes.atomic import atomic_open
+from msq_hsi.atomic import atomic_open
 from scenes.scene import SceneError
 
 _PLY_TYPES = {"char": "i1", "int8": "i1", "uchar": "u1", "uint8": "u1", "short": "i2",
@@ -142,7 +142,7 @@ def write_ply(path: str | os.PathLike, props: list[tuple[str, str]], fields: dic
               faces: np.ndarray, comment: str = "") -> Path:
     """Binary little-endian PLY with vertex `props` `[(name, "f4" | "u1" | ...)]` in that order
     (values from `fields`), and faces `(F, 3)` as `list uchar int vertex_indices`; written
-    atomically (`scenes.atomic`)."""
+    atomically (`msq_hsi.atomic`)."""
     path = Path(path)
     n = len(next(iter(fields.values())))
     vert = np.empty(n, np.dtype([(name, "<" + t) for name, t in props]))

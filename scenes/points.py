@@ -2,14 +2,29 @@
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass, replace
-from typing import TYPE_CHECKING
+from typing import Protocol
 
 import numpy as np
 import trimesh
 
-if TYPE_CHECKING:
-    from scenes.scene import Scene
+
+class _Labelled(Protocol):
+    id: int
+    nyu40: int
+
+
+class Surface(Protocol):
+    """What `sample_points` reads of a scene (`scenes.scene.Scene` has it; this module sits
+    below that one and does not import it)."""
+
+    mesh: trimesh.Trimesh
+    face_instance: np.ndarray
+    instances: Sequence[_Labelled]
+
+    @property
+    def vertex_colors(self) -> np.ndarray: ...
 
 
 @dataclass
@@ -43,7 +58,7 @@ class ScenePoints:
         return self.instance == instance_id
 
 
-def sample_points(scene: Scene, n: int = 8192, seed: int = 0) -> ScenePoints:
+def sample_points(scene: Surface, n: int = 8192, seed: int = 0) -> ScenePoints:
     """`n` points uniform over the surface area of `scene.mesh` (seeded), with the face's mean
     vertex colour, the face normal, and the face's instance and NYU40 label."""
     if n <= 0:

@@ -12,8 +12,7 @@ centre) after each placement. The result is a `Layout`; `generate_scene` builds 
 `demo_scene("demo:living_room")` (also "demo:bedroom", "demo:office") is a fixed hand-made
 layout of primitives: the same bytes on every machine, whatever real models are installed. The
 demo rooms live in `scenes.demo`, the placement checks (`boxes_overlap`, `box_inside`,
-`reachability`) in `scenes.placement`; both are re-exported here. `scene_from_config` reads the
-hydra group `scene`.
+`reachability`) in `scenes.placement`. `scene_from_config` reads the hydra group `scene`.
 """
 
 from __future__ import annotations
@@ -27,7 +26,7 @@ from typing import Any
 import numpy as np
 
 from scenes import furniture, models
-from scenes.demo import demo_layout, demo_scene, list_demo_scenes  # noqa: F401  (re-exported)
+from scenes.demo import demo_scene, list_demo_scenes
 from scenes.layout import (
     Door,
     Layout,
@@ -38,7 +37,7 @@ from scenes.layout import (
     load_layout,
     yaw_matrix,
 )
-from scenes.placement import Reachability, box_inside, boxes_overlap, reachability  # noqa: F401
+from scenes.placement import box_inside, boxes_overlap, reachability
 from scenes.scene import OrientedBox, Scene
 
 ROOM_TYPES = ("living_room", "bedroom", "office", "dining", "bathroom")

@@ -43,9 +43,9 @@ import trimesh
 from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import connected_components
 
-from scenes.atomic import atomic_write
-from scenes.labels import NYU40_NAMES
-from scenes.loaders import NonFiniteVertexError, PointCloudError, check_vertices, guess_nyu40
+from msq_hsi.atomic import write_atomic
+from scenes.labels import NYU40_NAMES, guess_nyu40
+from scenes.mesh_io import NonFiniteVertexError, PointCloudError, check_vertices
 from scenes.ply import read_ply, write_ply
 from scenes.scene import Instance, Scene, SceneError
 
@@ -339,9 +339,9 @@ def write_scannet(scene: Scene, folder: str | os.PathLike, scene_id: str = "scen
     fields.update(red=palette[:, 0], green=palette[:, 1], blue=palette[:, 2], label=nyu)
     write_ply(paths["labels"], [*MESH_PROPS, ("label", "u2")], fields, faces,
               comment="MLIB generated")
-    atomic_write(paths["segs"], json.dumps(
+    write_atomic(paths["segs"], json.dumps(
         {"params": SEG_PARAMS, "sceneId": scene_id, "segIndices": seg.tolist()}))
-    atomic_write(paths["aggregation"], json.dumps(
+    write_atomic(paths["aggregation"], json.dumps(
         {"sceneId": f"scannet.{scene_id}", "appId": "Aggregator.v2", "segGroups": groups,
          "segmentsFile": f"scannet.{paths['segs'].name}"}, indent=1))
     if tsv:
@@ -354,7 +354,7 @@ def write_scannet(scene: Scene, folder: str | os.PathLike, scene_id: str = "scen
         lines = ["\t".join(TSV_COLUMNS)] + [
             "\t".join(str(v) for v in row + [""] * (len(TSV_COLUMNS) - len(row)))
             for row in rows.values()]
-        atomic_write(paths["tsv"], "\n".join(lines) + "\n")
+        write_atomic(paths["tsv"], "\n".join(lines) + "\n")
     return paths
 
 

@@ -18,7 +18,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 import trimesh
 
-from scenes.atomic import atomic_open
+from msq_hsi.atomic import atomic_open
 from scenes.labels import NYU40_NAMES, nyu40_id
 
 if TYPE_CHECKING:

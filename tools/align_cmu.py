@@ -10,8 +10,8 @@ Each take is loaded at its true rate (SOURCES.md; 19_14 at 60 fps, see below), r
 all (a support of a height it can rest on, for sit and lie), how many accepted a placement
 (within `tries` of configs/synth/align.yaml), the mean tries of the accepted ones, their
 alignment errors (`hsi.synth.align.placement_errors`) and the rejection reasons. The sheet shows
-up to 12 accepted placements (`--per-take` of each), each rendered by `hsi.render` at its anchor
-frame with the target tinted and a HUMANISE-like sentence (`hsi.synth.language.instruction`);
+up to 12 accepted placements (`--per-take` of each), each rendered by `hsi.render.renderer` at its
+anchor frame with the target tinted and a HUMANISE-like sentence (`hsi.synth.language.instruction`);
 `--no-render`, or a missing GL backend, draws a matplotlib top-down view instead.
 
 19_14's rate: the header says 120 fps; at 120 its gait has double support at 4.9 steps/s
@@ -31,11 +31,12 @@ from pathlib import Path
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
-from hsi.synth.align import AlignConfig, align_motion, placement_errors, prepare_scene  # noqa: E402
+from hsi.synth.align import align_motion, placement_errors, prepare_scene
+from hsi.synth.config import AlignConfig
 from hsi.synth.language import instruction  # noqa: E402
 from hsi.synth.segments import action_clip, segment_motion  # noqa: E402
-from msq.config import SHARED_DATA  # noqa: E402
 from msq.io import load_bvh  # noqa: E402
+from msq_hsi.paths import data_root  # noqa: E402
 from scenes.procedural import generate_scene  # noqa: E402
 
 # take, true fps, action, frames of lead before a sit/lie segment (None: from the take's start),
@@ -88,7 +89,8 @@ def summary(take: str, action: str, span: tuple[int, int], res: dict, rooms: int
 
 
 def render_cell(p, scene, text: str, size: tuple[int, int]) -> np.ndarray:
-    from hsi.render import render_config, render_frames
+    from hsi.render.config import render_config
+    from hsi.render.renderer import render_frames
 
     cfg = render_config([f"width={size[0]}", f"height={size[1]}"])
     motion = p.motion.resample(5.0) if p.motion.fps > 5 else p.motion
@@ -139,7 +141,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--no-render", action="store_true")
     ap.add_argument("--size", type=int, nargs=2, default=(360, 270))
     args = ap.parse_args(argv)
-    cmu = SHARED_DATA / "cmu"
+    cmu = data_root() / "cmu"
     if not cmu.is_dir():
         print(f"align_cmu: {cmu} is absent (the real CMU takes are needed)", file=sys.stderr)
         return 1
@@ -183,14 +185,14 @@ def main(argv: list[str] | None = None) -> int:
         images.append(image)
         labels.append(f"{take} {action}, room {room_seed}, {p.target_label}, {p.tries} tries")
     if images:
-        from hsi.video import contact_sheet
+        from hsi.render.video_writer import contact_sheet
 
         h = min(i.shape[0] for i in images)
         w = min(i.shape[1] for i in images)
         contact_sheet([i[:h, :w] for i in images], None, args.out, cols=4, labels=labels,
                       title="Real CMU takes aligned into procedural rooms (hsi.synth.align)")
         print(f"wrote {args.out} ({len(images)} placements, "
-              f"{'hsi.render' if use_gl else 'matplotlib top-down'})")
+              f"{'hsi.render.renderer' if use_gl else 'matplotlib top-down'})")
     record = {"command": " ".join(["python", "tools/align_cmu.py", *(argv or sys.argv[1:])]),
               "config": cfg.__dict__, "rows": rows,
               "sheet": [{"take": t, "action": a, "room_seed": s, **p.to_dict()}

@@ -28,12 +28,12 @@ sys.path.insert(0, str(REPO / "tools"))
 
 from benchlib import command, machine  # noqa: E402
 
-from msq.atomic import atomic_path, write_text_atomic  # noqa: E402
 from msq.skeleton import KINEMATIC_CHAINS  # noqa: E402
 from msq.tokenizer import MSQTokenizer  # noqa: E402
 from msq.train import data as D  # noqa: E402
 from msq.train.evaluate import windows_tensor  # noqa: E402
 from msq.train.metrics import evaluate_reconstruction, mpjpe  # noqa: E402
+from msq_hsi.atomic import atomic_path, write_atomic  # noqa: E402
 
 CHAIN_COLOURS = ("#d62728", "#1f77b4", "#333333", "#ff7f0e", "#2ca02c")
 HEADER = ["variant", "scales decoded", "MPJPE mm", "root-aligned mm", "local mm"]
@@ -173,7 +173,7 @@ def main(argv: list[str] | None = None) -> int:
                                 f"windows of <= {args.window} frames)")
     print(text)
     if args.out_md:
-        write_text_atomic(args.out_md, text)
+        write_atomic(args.out_md, text)
     if args.figure:
         if not 0 <= args.motion < len(clips):
             ap.error(f"--motion {args.motion}: the held-out set has {len(clips)} motions")

@@ -1,10 +1,11 @@
-"""Benchmark of `hsi.render`: a 120-frame 640x480 video of a walk through a 300k-face scene, the
-full render (scene + body every frame) against the fast path (scene once, body composited by
-depth), in the same run. Prints a markdown table (tools/benchlib.print_table).
+"""Benchmark of `hsi.render.renderer`: a 120-frame 640x480 video of a walk through a 300k-face
+scene, the full render (scene + body every frame) against the fast path (scene once, body
+composited by depth), in the same run. Prints a markdown table (tools/benchlib.print_table).
 
 The scene is demo:living_room with its faces subdivided (vertex colours and instances carried
 over) until it has `--faces` triangles. Times include everything after loading: camera fit,
-GL upload, every frame, the overlays and (row "+ mp4") H.264 encoding through hsi.video.
+GL upload, every frame, the overlays and (row "+ mp4") H.264 encoding through
+hsi.render.video_writer.
 
     .venv/bin/python tools/bench_render.py [--faces 300000] [--frames 120] [--size 640x480]
 """
@@ -23,8 +24,10 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from hsi.body import tpose_joints  # noqa: E402
-from hsi.render import render_config, render_frames, render_motion, select_backend  # noqa: E402
+from hsi.render.backend import select_backend
+from hsi.render.config import render_config
+from hsi.render.renderer import render_frames, render_motion
+from hsi.scoring.body_proxy import tpose_joints  # noqa: E402
 from msq.motion import Motion  # noqa: E402
 from scenes.loaders import load_scene  # noqa: E402
 from scenes.scene import Instance, Scene  # noqa: E402

@@ -17,12 +17,12 @@ import numpy as np
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from benchlib import best_of, print_table  # noqa: E402
 
-from msq.config import SHARED_DATA  # noqa: E402
 from msq.representation import get_representation  # noqa: E402
+from msq_hsi.paths import data_root  # noqa: E402
 
 
 def _motions() -> tuple[str, list[np.ndarray]]:
-    cmu = SHARED_DATA / "cmu"
+    cmu = data_root() / "cmu"
     if cmu.is_dir():
         from msq.io import load_bvh
 

@@ -1,16 +1,17 @@
-"""Speed and agreement of the scoring (hsi.scoring on the capsule proxy) and of the ray engines.
+"""Speed and agreement of the scoring (hsi.scoring.scorer on the capsule proxy) and of the ray
+engines.
 
     python tools/bench_scoring.py [--repeats 20] [--frames 120] [--points 8192]
 
 1. Scoring: a real CMU walk (131_01, resampled to 30 fps, 120 frames; a generated walk when
    ../shared/data is absent) placed in `demo:living_room` so it ends in front of a piece of
    furniture (the clearest straight approach), against
-   8192 points of afford-motion's 4 m crop around its trajectory. `hsi.scoring.score` (k-d tree
-   culling + exact capsule distances) is timed per motion, and the same figures are computed by a
-   plain reference as HUMANISE does with SMPL-X vertices: per frame, every scene point's nearest
-   of 10,000 points sampled on the proxy surface (brute force, torch), signed by that sample's
-   normal. The floor and skating figures use only the joints and the scene mesh, the same code in
-   both, so they are listed once.
+   8192 points of afford-motion's 4 m crop around its trajectory. `hsi.scoring.scorer.score` (k-d
+   tree culling + exact capsule distances) is timed per motion, and the same figures are computed
+   by a plain reference as HUMANISE does with SMPL-X vertices: per frame, every scene point's
+   nearest of 10,000 points sampled on the proxy surface (brute force, torch), signed by that
+   sample's normal. The floor and skating figures use only the joints and the scene mesh, the same
+   code in both, so they are listed once.
 2. Rays: first hits per second against the demo room subdivided to ~414k faces, with Open3D's
    RaycastingScene (Embree 3), trimesh + embreex, and trimesh's pure-Python engine.
 """
@@ -28,9 +29,9 @@ import torch
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from benchlib import best_of, print_table  # noqa: E402
 
-from hsi import body  # noqa: E402
-from hsi.scoring import ScoreConfig, anchor_frame, score  # noqa: E402
-from msq.config import SHARED_DATA  # noqa: E402
+from hsi.scoring import body_proxy as body  # noqa: E402
+from hsi.scoring.scorer import ScoreConfig, anchor_frame, score  # noqa: E402
+from msq_hsi.paths import data_root  # noqa: E402
 from scenes.crop import crop_points, invert  # noqa: E402
 from scenes.loaders import load_scene  # noqa: E402
 from scenes.query import SceneQuery  # noqa: E402
@@ -38,7 +39,7 @@ from scenes.query import SceneQuery  # noqa: E402
 
 def _walk(frames: int) -> tuple[str, np.ndarray]:
     """`(frames, 22, 3)` joints of a walk at 30 fps, facing and moving along +y from y = 0."""
-    take = SHARED_DATA / "cmu" / "131_01.bvh"
+    take = data_root() / "cmu" / "131_01.bvh"
     if take.is_file():
         from msq.io import load_bvh
 
@@ -197,7 +198,7 @@ def main() -> None:
     print_table(f"Scoring: {source}, {len(joints)} frames walking to the {target.label} (instance"
                 f" {target.id}) of demo:living_room; {len(pts)} points of a 4 m crop, "
                 f"{mask.sum()} on the target",
-                ["", "hsi.scoring (capsule proxy, k-d tree)",
+                ["", "hsi.scoring.scorer (capsule proxy, k-d tree)",
                  "reference (nearest of 10,000 surface points, brute force)", "ratio / agreement"],
                 rows)
     if not args.no_rays:

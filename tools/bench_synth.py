@@ -22,7 +22,8 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from hsi.synth.dataset import file_hashes, generate, synth_config  # noqa: E402
+from hsi.synth.config import synth_config
+from hsi.synth.dataset import file_hashes, generate
 from tools.benchlib import print_table  # noqa: E402
 
 TARGET = 10_000

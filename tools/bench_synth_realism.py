@@ -24,7 +24,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 from benchlib import print_table  # noqa: E402
 
-from hsi.synth.body import BodyShape  # noqa: E402
+from hsi.synth.parametric_body import BodyShape  # noqa: E402
 from hsi.synth.quality import (  # noqa: E402
     MAX_ACCELERATION,
     accelerations,
@@ -77,8 +77,8 @@ def walk_paths(n: int, seed: int) -> list[np.ndarray]:
                                   rng.uniform(np.pi / 3, 2 * np.pi / 3) * rng.choice([-1, 1])))
         else:
             if grid is None:
+                from scenes.demo import demo_scene
                 from scenes.navigation import OccupancyGrid
-                from scenes.procedural import demo_scene
 
                 grid = OccupancyGrid.from_scene(demo_scene("demo:living_room"))
             paths.append(_astar_path(grid, rng))

@@ -74,7 +74,7 @@ def bench_ddp(nproc: int, representation: str, steps: int) -> float:
             Motion(j.astype(np.float32), 30.0).save(corpus / f"seed_{i:06d}.npz")
         env = dict(os.environ, OMP_NUM_THREADS="1", PYTHONPATH=str(REPO))
         cmd = [sys.executable, "-m", "torch.distributed.run", "--standalone",
-               f"--nproc_per_node={nproc}", "-m", "msq.train.tokenizer", f"data={corpus}",
+               f"--nproc_per_node={nproc}", "-m", "msq.train.train_tokenizer", f"data={corpus}",
                "heldout=null", "cmu=null", f"representation={representation}",
                f"out={tmp}/run", f"steps={steps}", "batch_size=16", "log_every=5",
                "save_every=100000", "progress=false", "threads=1"]

@@ -1,4 +1,5 @@
-"""Contact sheet of random accepted `hsi synth` samples, mixed actions, rendered with hsi.render.
+"""Contact sheet of random accepted `hsi synth` samples, mixed actions, rendered with
+hsi.render.renderer.
 
     python tools/contact_sheet_synth.py                      # a fresh small set -> docs/
     python tools/contact_sheet_synth.py --data outputs/synth --out docs/synth_samples.png
@@ -22,11 +23,12 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from hsi.cameras import facing_azimuth  # noqa: E402
-from hsi.render import prepare, render_config, render_frames  # noqa: E402
+from hsi.render.cameras import facing_azimuth  # noqa: E402
+from hsi.render.config import render_config
+from hsi.render.renderer import prepare, render_frames
+from hsi.render.video_writer import contact_sheet  # noqa: E402
 from hsi.synth.dataset import small_dataset  # noqa: E402
 from hsi.synth.humanise import SynthDataset  # noqa: E402
-from hsi.video import contact_sheet  # noqa: E402
 
 
 def pick(ds: SynthDataset, count: int, rng: np.random.Generator) -> list[int]:

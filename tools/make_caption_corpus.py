@@ -13,7 +13,7 @@ own frames. Window edges only fall where the body is standing, walking or at res
 lying, never inside a sit-down or a stand-up, so a caption never names half a transition.
 `text` is the canonical caption then 1-2 paraphrases (`hsi.synth.paraphrase`), one per line.
 
-With `--cmu` the real training takes (msq.train.tokenizer's `cmu_train`) are cut into windows
+With `--cmu` the real training takes (msq.train.train_tokenizer's `cmu_train`) are cut into windows
 too and captioned by `describe_motion` on detected segments (`segment_motion`); their KIT
 caption, when the take has one, joins the text only if the window spans the annotated interval
 (otherwise it would describe frames the window lacks) and is kept in meta either way.
@@ -42,17 +42,17 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 from make_motion_corpus import _support, parse_seeds  # noqa: E402
 
-from hsi.synth.body import BodyShape  # noqa: E402
 from hsi.synth.language import describe_motion  # noqa: E402
+from hsi.synth.parametric_body import BodyShape  # noqa: E402
 from hsi.synth.paraphrase import paraphrases  # noqa: E402
 from hsi.synth.segments import Segment, trunk_tilt  # noqa: E402
 from hsi.synth.sequence import MotionSequence  # noqa: E402
-from msq.atomic import write_text_atomic  # noqa: E402
-from msq.config import SHARED_DATA  # noqa: E402
 from msq.motion import Motion  # noqa: E402
+from msq_hsi.atomic import write_atomic  # noqa: E402
+from msq_hsi.paths import data_root  # noqa: E402
 
 HELDOUT_START = 100000  # seeds from here up are held out; a training range must stay below
-CMU_TRAIN = ("01_01", "131_01", "140_09", "74_12")  # as msq.train.tokenizer's cmu_train
+CMU_TRAIN = ("01_01", "131_01", "140_09", "74_12")  # as msq.train.train_tokenizer's cmu_train
 # synthesis phase -> caption segment ("turn" is a step-turn on the spot; "stand up" and "get up"
 # become the stand that describe_motion words from the state before it)
 SYNTH_TO_CAPTION = {"walk": "walk", "turn": "stand", "stand": "stand", "sit": "sit",
@@ -317,7 +317,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--windows", type=int, default=CorpusConfig.windows_per_seed,
                     help="windows per seed")
     ap.add_argument("--cmu", action="store_true", help="also cut windows of the real CMU takes")
-    ap.add_argument("--cmu-dir", default=str(SHARED_DATA / "cmu"))
+    ap.add_argument("--cmu-dir", default=str(data_root() / "cmu"))
     ap.add_argument("--quiet", action="store_true", help="no progress bar")
     args = ap.parse_args(argv)
     seeds = parse_seeds(args.seeds)
@@ -353,7 +353,7 @@ def main(argv: list[str] | None = None) -> int:
         if reason:
             print(reason)
     summary = summarize(folder, cfg, seeds, extra)
-    write_text_atomic(folder / "summary.json", json.dumps(summary, indent=1) + "\n")
+    write_atomic(folder / "summary.json", json.dumps(summary, indent=1) + "\n")
     print(f"{folder}: {summary['samples']} windows ({written} new), "
           f"{summary['unique_canonical_captions']} unique canonical captions, "
           f"vocabulary {summary['vocabulary_size']}")

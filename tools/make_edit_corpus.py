@@ -34,8 +34,8 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 from make_motion_corpus import _support, parse_seeds  # noqa: E402
 
 from hsi.synth import edits as E  # noqa: E402
-from hsi.synth.body import BodyShape  # noqa: E402
-from msq.atomic import atomic_path, write_text_atomic  # noqa: E402
+from hsi.synth.parametric_body import BodyShape  # noqa: E402
+from msq_hsi.atomic import atomic_path, write_atomic  # noqa: E402
 
 HELDOUT_START = 100000
 ACTIONS = ("walk", "sit", "stand up", "lie")
@@ -162,7 +162,7 @@ def main(argv: list[str] | None = None) -> int:
                "per_edit": dict(sorted(kinds.items())), "per_action": dict(actions),
                "frames_max": max(frames, default=0), "frames_mean": float(np.mean(frames or [0])),
                "unreadable": unreadable}
-    write_text_atomic(folder / "summary.json", json.dumps(summary, indent=1) + "\n")
+    write_atomic(folder / "summary.json", json.dumps(summary, indent=1) + "\n")
     print(f"{folder}: {summary['triplets']} triplets ({written} new in {seconds:.1f} s), "
           f"{len(kinds)} edit kinds")
     return 0

@@ -24,7 +24,7 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from hsi.synth.body import BodyShape  # noqa: E402
+from hsi.synth.parametric_body import BodyShape  # noqa: E402
 from hsi.synth.sequence import MotionSequence  # noqa: E402
 from hsi.synth.supports import Support  # noqa: E402
 from hsi.synth.walk import synth_idle  # noqa: E402

@@ -15,16 +15,16 @@ import numpy as np
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from benchlib import print_table  # noqa: E402
 
-from msq.config import SHARED_DATA  # noqa: E402
 from msq.io import load_asf_amc, load_bvh, save_bvh  # noqa: E402
 from msq.skeleton import bone_lengths, standing_height  # noqa: E402
+from msq_hsi.paths import data_root  # noqa: E402
 
 # true capture rates where the BVH header is wrong (../shared/data/cmu/SOURCES.md; 19_14 measured)
 TRUE_FPS = {"74_12": 60.0, "19_14": 60.0}
 
 
 def main() -> None:
-    cmu = SHARED_DATA / "cmu"
+    cmu = data_root() / "cmu"
     if not cmu.is_dir():
         sys.exit(f"{cmu} is absent: the real CMU takes are needed")
     rows = []

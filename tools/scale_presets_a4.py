@@ -5,8 +5,8 @@ held-out synthetic windows: MPJPE (global, root-aligned, local) and mean codeboo
     python tools/scale_presets_a4.py --out-root outputs/a4 --out-md docs/table_a4.md \
         --steps 1500 --lr 1e-3 --warmup 150 --threads 1
 
-Each preset trains into `<out-root>/scales<N>` through msq.train.tokenizer.train (the same code as
-`msq train-tokenizer ... tokenizer.scales=N`). Resumable: a preset whose checkpoint already
+Each preset trains into `<out-root>/scales<N>` through msq.train.train_tokenizer.train (the same
+code as `msq train-tokenizer ... tokenizer.scales=N`). Resumable: a preset whose checkpoint already
 reached `--steps` is only evaluated, an interrupted one continues from its checkpoint, and a
 folder trained with a different budget is refused (delete it or pick another --out-root).
 The paper's trend is the check: more scales reconstruct better.
@@ -26,10 +26,10 @@ sys.path.insert(0, str(REPO / "tools"))
 
 from benchlib import command, machine  # noqa: E402
 
-from msq.atomic import write_text_atomic  # noqa: E402
 from msq.train import data as D  # noqa: E402
 from msq.train.evaluate import windows_tensor  # noqa: E402
 from msq.train.metrics import evaluate_reconstruction  # noqa: E402
+from msq_hsi.atomic import write_atomic  # noqa: E402
 
 PRESETS = ("2", "4", "6", "8")
 # the TrainConfig fields that make up the budget: every preset must share them
@@ -87,7 +87,7 @@ def check_budget(out: Path, cfg) -> None:
 
 def train_preset(args: argparse.Namespace, preset: str) -> tuple[Path, float]:
     """Train (or resume, or skip) one preset; returns `(final dir, training seconds)`."""
-    from msq.train.tokenizer import train, train_config
+    from msq.train.train_tokenizer import train, train_config
 
     cfg = train_config(preset_overrides(args, preset))
     out = Path(cfg.out)
@@ -212,9 +212,9 @@ def main(argv: list[str] | None = None) -> int:
     text = markdown(rows, args)
     print("\n" + text)
     if args.out_md:
-        write_text_atomic(args.out_md, text)
+        write_atomic(args.out_md, text)
     if args.out_json:
-        write_text_atomic(args.out_json, json.dumps(rows, indent=1) + "\n")
+        write_atomic(args.out_json, json.dumps(rows, indent=1) + "\n")
     return 0
 
 

@@ -2,7 +2,7 @@
 
 `align_motion(motion, action, scene, rng)` picks a target (a sit/lie support for "sit",
 "stand up" and "lie", see `hsi.synth.supports`; any object for "walk"), rotates the motion about
-z and translates it so the anchor frame's pelvis (`hsi.scoring.anchor_frame`: the first frame
+z and translates it so the anchor frame's pelvis (`hsi.scoring.scorer.anchor_frame`: the first frame
 for "stand up", else the last) lands on the target's affordance region:
 - sit / stand up: facing out of the seat's front; the hip joints `sit_hip_height` above the
   seat, the pelvis as far back as leaves the knees `knee_margin` behind the front edge (and the
@@ -23,28 +23,25 @@ Checks, on frames subsampled to `check_fps` and dense surface points (`point_spa
 instance but the floor): the pelvis stays over the scene's floor, frames away from the anchor
 stand on free floor (occupancy grid), no scene point lies deeper than `max_penetration` inside
 the body proxy (points of the support surface itself up to `max_support_penetration`), the feet
-stay above the floor; then `hsi.scoring.score` over the whole clip: `non_collision` at least
+stay above the floor; then `hsi.scoring.scorer.score` over the whole clip: `non_collision` at least
 `min_non_collision` and the goal distance at the anchor at most `max_goal_distance` (contact;
 `max_walk_goal_distance` for walk-to). Thresholds: configs/synth/align.yaml (`AlignConfig`).
 """
 
 from __future__ import annotations
 
-import os
 from collections import Counter
-from collections.abc import Mapping
-from dataclasses import dataclass, field, fields
-from pathlib import Path
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
-import yaml
 
-from hsi import body, scoring
+from hsi.scoring import body_proxy as body
+from hsi.scoring import scorer as scoring
 from hsi.synth import placement as geo
+from hsi.synth.config import AlignConfig
 from hsi.synth.placement import AlignScene, apply_transform, floor_bound
 from hsi.synth.supports import Support
-from msq.config import CONFIG_DIR
 from msq.motion import Motion
 from msq.skeleton import FEET
 from scenes.labels import NYU40_ID
@@ -57,65 +54,11 @@ _STRUCTURE = {NYU40_ID["wall"], NYU40_ID["floor"], NYU40_ID["ceiling"]}
 
 
 @dataclass
-class AlignConfig:
-    """configs/synth/align.yaml (the comments there explain each field)."""
-
-    tries: int = 30
-    point_spacing: float = 0.04
-    check_fps: float = 30.0
-    yaw_jitter_deg: float = 12.0
-    walk_yaw_jitter_deg: float = 30.0
-    lie_yaw_jitter_deg: float = 4.0
-    offset_jitter: float = 0.03
-    explore: float = 0.3
-    sit_hip_height: float = 0.085
-    lie_back_height: float = 0.06
-    max_lift: float = 0.15
-    knee_margin: float = 0.04
-    back_margin: float = 0.15
-    side_margin: float = 0.18
-    head_margin: float = 0.05
-    walk_distance: list[float] = field(default_factory=lambda: [0.5, 0.8])
-    height_tolerance: float = 0.06
-    approach_clearance: float = 0.6
-    contact_threshold: float = 0.05
-    max_penetration: float = 0.02
-    max_support_penetration: float = 0.12
-    support_band: list[float] = field(default_factory=lambda: [0.05, 0.16])
-    max_floor_penetration: float = 0.03
-    min_non_collision: float = 0.99
-    max_goal_distance: float = 0.05
-    max_walk_goal_distance: float = 0.9
-
-    def __post_init__(self) -> None:
-        self.walk_distance = [float(v) for v in self.walk_distance]
-        self.support_band = [float(v) for v in self.support_band]
-        if len(self.walk_distance) != 2 or not 0 <= self.walk_distance[0] <= self.walk_distance[1]:
-            raise ValueError(f"walk_distance must be [low, high], got {self.walk_distance}")
-        if len(self.support_band) != 2:
-            raise ValueError(f"support_band must be [sit, lie], got {self.support_band}")
-        if self.tries < 1 or self.point_spacing <= 0 or self.check_fps <= 0:
-            raise ValueError("tries, point_spacing and check_fps must be positive")
-
-    @classmethod
-    def load(cls, source: str | os.PathLike | Mapping[str, Any] = "align") -> AlignConfig:
-        """From a name under configs/synth/, a YAML path or a mapping; unknown keys raise."""
-        if not isinstance(source, Mapping):
-            path = Path(source)
-            if not path.suffix and not path.exists():
-                path = CONFIG_DIR / "synth" / f"{source}.yaml"
-            source = yaml.safe_load(path.read_text()) or {}
-        known = {f.name for f in fields(cls)}
-        if unknown := sorted(set(source) - known):
-            raise KeyError(f"unknown align config keys {unknown}; known: {sorted(known)}")
-        return cls(**dict(source))
-
-
-@dataclass
 class Placement:
     """An accepted alignment: `transform` `(4, 4)` (rotation about z, then translation) maps
     the input motion's frame to the scene's; `motion` is the placed Motion; `scores` the
-    `hsi.scoring` figures plus this module's checks; `tries` how many placements were drawn."""
+    `hsi.scoring.scorer` figures plus this module's checks; `tries` how many placements were
+    drawn."""
 
     transform: np.ndarray
     motion: Motion
@@ -275,7 +218,8 @@ def align_motion(motion: Motion, action: str, scene: Scene | AlignScene,
 
 def _score(placed: np.ndarray, fps: float, ctx: AlignScene, target: int, action: str,
            cfg: AlignConfig) -> dict[str, float]:
-    """`hsi.scoring.score` over every frame against the dense points, plus the anchor pelvis."""
+    """`hsi.scoring.scorer.score` over every frame against the dense points, plus the anchor
+    pelvis."""
     mask = ctx.instance == target
     config = scoring.ScoreConfig(contact_threshold=cfg.contact_threshold)
     out = scoring.score(placed, ctx.xyz, mask, action, config, scene=ctx.scene, fps=fps)

@@ -190,7 +190,7 @@ def walk_recipe(path_xy: np.ndarray, shape: Any, rng: np.random.Generator,
                 ) -> tuple[Synthesize, dict[str, Any]]:
     """Walking along `path_xy` `(N, 2)` with `hsi.synth.walk`: params are the `WalkStyle`
     fields (sampled with `rng`) plus `left_arm_raise` / `right_arm_raise` (0: swinging)."""
-    from hsi.synth.body import assemble
+    from hsi.synth.parametric_body import assemble
     from hsi.synth.walk import FPS, WalkStyle, walk_tracks
 
     names = {f.name for f in dataclasses.fields(WalkStyle)}

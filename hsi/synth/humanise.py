@@ -47,8 +47,8 @@ from hsi.synth.smplx_io import (
     smplx_model_file,
     write_humanise_motion,
 )
-from msq.atomic import atomic_path
 from msq.motion import Motion
+from msq_hsi.atomic import atomic_path
 
 ANNOTATION_FIELDS = ("motion_id", "scene_id", "scene_trans_x", "scene_trans_y", "scene_trans_z",
                      "object_id", "object_label", "object_semantic_label", "action", "text")

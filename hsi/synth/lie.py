@@ -29,8 +29,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from hsi.synth.body import BodyShape, PoseTracks, assemble, forward_of, pelvis_frame
 from hsi.synth.keys import ramp, unwrap_to
+from hsi.synth.parametric_body import BodyShape, PoseTracks, assemble, forward_of, pelvis_frame
 from hsi.synth.posing import support_record, to_motion, to_support
 from hsi.synth.sit import SitPlan, plan_sit, sit_down_tracks, stand_up_tracks, turn_tracks
 from hsi.synth.supports import Support

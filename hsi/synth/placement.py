@@ -16,7 +16,7 @@ import numpy as np
 import trimesh
 from scipy.spatial import cKDTree
 
-from hsi import body
+from hsi.scoring import body_proxy as body
 from hsi.synth.segments import body_axis, facing, leg_length
 from hsi.synth.supports import Support, scene_supports
 from msq.skeleton import FEET
@@ -25,7 +25,7 @@ from scenes.navigation import NavigationConfig, OccupancyGrid
 from scenes.scene import Scene
 
 if TYPE_CHECKING:
-    from hsi.synth.align import AlignConfig
+    from hsi.synth.config import AlignConfig
 
 
 # -- the prepared scene ------------------------------------------------------------------------

@@ -19,7 +19,8 @@ from typing import Any
 import numpy as np
 from scipy.ndimage import gaussian_filter1d, minimum_filter1d
 
-from hsi.synth.body import (
+from hsi.synth.keys import ramp, smoothstep
+from hsi.synth.parametric_body import (
     BodyShape,
     PoseTracks,
     assemble,
@@ -27,7 +28,6 @@ from hsi.synth.body import (
     hip_positions,
     max_pelvis_height,
 )
-from hsi.synth.keys import ramp, smoothstep
 from hsi.synth.supports import Support, from_corners
 from msq.motion import Motion
 

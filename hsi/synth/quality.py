@@ -2,17 +2,18 @@
 
 Feet. A foot's "sole height" at a frame is min(ankle z - ankle_height, toe z - toe_height) - floor,
 where ankle_height and toe_height are the heights of the ankle and foot (toe-base) joints above
-the floor when the foot stands flat (`hsi.synth.body.BodyShape`; the synthesis writes them into
-`Motion.meta["foot_heights"]`). A foot joint is in contact when it is within `CONTACT_HEIGHT`
-of its flat level and slower than `CONTACT_SPEED`; a foot is in contact when either joint is, and
-a stance is a run of contact frames. "Planted height" is the sole height in contact frames.
-Sliding of a stance is the horizontal drift of each foot joint over the stance frames where that
-joint itself is down (its own height within `DOWN_HEIGHT` of flat), from its first such frame;
-the worse of ankle and toe. Rolling over the heel and toe therefore counts only the small drift
-of a pivoting joint, as it should.
+the floor when the foot stands flat (`hsi.synth.parametric_body.BodyShape`; the synthesis writes
+them into `Motion.meta["foot_heights"]`). A foot joint is in contact when it is within
+`CONTACT_HEIGHT` of its flat level and slower than `CONTACT_SPEED`; a foot is in contact when
+either joint is, and a stance is a run of contact frames. "Planted height" is the sole height in
+contact frames. Sliding of a stance is the horizontal drift of each foot joint over the stance
+frames where that joint itself is down (its own height within `DOWN_HEIGHT` of flat), from its
+first such frame; the worse of ankle and toe. Rolling over the heel and toe therefore counts only
+the small drift of a pivoting joint, as it should.
 
 Joint limits: signed knee and elbow flexion (`knee_flexion`, `elbow_flexion`) within
-[-HYPEREXTENSION_TOL_DEG, KNEE_MAX_DEG / ELBOW_MAX_DEG]; `hsi.synth.body` re-exports them.
+[-HYPEREXTENSION_TOL_DEG, KNEE_MAX_DEG / ELBOW_MAX_DEG]; `hsi.synth.parametric_body` re-exports
+them.
 
 Acceleration bound. `MAX_ACCELERATION` (m/s^2, any joint, second differences at 30 fps) is the
 99th percentile of the per-frame maximum joint acceleration of the real CMU walking takes 131_01

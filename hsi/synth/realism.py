@@ -300,7 +300,7 @@ def lean_offset(cmu_dir: str | Path, n: int = 3) -> float:
     of `n` synthetic straight walks. The CMU neck joint sits further forward of its root; the
     difference vanishes when lying flat (140_09 and the synthesis both read -87 degrees), so it
     is a matter of the upright spine shape, and only upright-posture leans are shifted."""
-    from hsi.synth.body import BodyShape
+    from hsi.synth.parametric_body import BodyShape
     from hsi.synth.walk import synth_walk
     from msq.io import load_bvh
 
@@ -317,7 +317,7 @@ def lean_offset(cmu_dir: str | Path, n: int = 3) -> float:
 def synthetic_sits(n: int, seed: int) -> list[tuple[Motion, float]]:
     """`n` seeded sit-down + 1 s seated + stand-up motions on sampled seats: (motion, seat
     height)."""
-    from hsi.synth.body import BodyShape
+    from hsi.synth.parametric_body import BodyShape
     from hsi.synth.sit import plan_sit, synth_sit_down, synth_stand_up
     from scenes.furniture import sample_params, support_surface
 
@@ -340,8 +340,8 @@ def synthetic_sits(n: int, seed: int) -> list[tuple[Motion, float]]:
 
 def synthetic_get_ups(n: int, seed: int) -> list[tuple[Motion, Motion, float]]:
     """`n` seeded (lie-down, get-up, surface height) on sampled beds and sofas."""
-    from hsi.synth.body import BodyShape
     from hsi.synth.lie import plan_lie, synth_get_up, synth_lie_down
+    from hsi.synth.parametric_body import BodyShape
     from scenes.furniture import sample_params, support_surface
 
     out = []

@@ -6,7 +6,7 @@ its upright box (`Instance.obb`). Relations, all from the boxes' footprints (`ga
 distance between two footprint rectangles, 0 when they touch or overlap):
 - "next to" the anchor: gap <= `next_gap` (0.35 m);
 - "near" the anchor: gap <= `near_gap` (1.0 m);
-- "facing" the anchor: the object has a front (layout scenes: `scenes.navigation.object_front`)
+- "facing" the anchor: the object has a front (layout scenes: `scenes.approach.object_front`)
   and the anchor's centre lies within `facing_deg` of it, at most `facing_range` away;
 - "in the corner": the footprint within `corner_gap` of two perpendicular walls (rooms with a
   `scene.meta["room"]` record);
@@ -30,9 +30,9 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from scenes.approach import object_front
 from scenes.labels import NYU40_ID
-from scenes.navigation import object_front
-from scenes.procedural import boxes_overlap
+from scenes.placement import boxes_overlap
 
 if TYPE_CHECKING:
     from scenes.scene import OrientedBox, Scene

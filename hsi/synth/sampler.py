@@ -6,7 +6,7 @@ affords that a referring expression singles out (`hsi.synth.relations.references
 (`BodyShape.sample`) and a motion (`synth_walk` on a canonical path, or `synth_sit_down` /
 `synth_stand_up` / `synth_lie_down` on the target's support), checks it
 (`hsi.synth.quality.check_motion`), places it by HUMANISE's rule (`align_motion`: anchor frame,
-collision checks, `hsi.scoring` non-collision and contact) and words it
+collision checks, `hsi.scoring.scorer` non-collision and contact) and words it
 (`hsi.synth.language.instruction`). A target that keeps failing (a chair pushed under its table)
 is given up for the scene (`drop_after`, `min_success`).
 
@@ -25,7 +25,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 if TYPE_CHECKING:
-    from hsi.synth.dataset import SynthConfig
+    from hsi.synth.config import SynthConfig
 
 
 def sample_rng(seed: int, index: int, attempt: int) -> np.random.Generator:
@@ -44,7 +44,7 @@ class _Target:
 def _synth_motion(action: str, target: _Target, scene: Any, rng: np.random.Generator,
                   cfg: SynthConfig) -> Any:
     """A motion for `action` (ValueError when the synthesis cannot do it for this body)."""
-    from hsi.synth.body import BodyShape
+    from hsi.synth.parametric_body import BodyShape
 
     shape = BodyShape.sample(rng)
     if action == "walk":

@@ -22,9 +22,9 @@ from dataclasses import fields
 
 import numpy as np
 
-from hsi.synth.body import BodyShape, PoseTracks, assemble, forward_of
 from hsi.synth.keys import ramp
 from hsi.synth.lie import LiePlan, get_up_tracks, lie_down_tracks, plan_lie
+from hsi.synth.parametric_body import BodyShape, PoseTracks, assemble, forward_of
 from hsi.synth.posing import fit_pelvis_height, stand_pelvis_height, step_turn, to_support
 from hsi.synth.sit import SitPlan, plan_sit, sit_down_tracks, stand_up_tracks
 from hsi.synth.supports import Support, meta_supports
@@ -169,11 +169,11 @@ class MotionSequence:
         """Walk to a free spot in front of where the body will sit on (`action` "sit") or sit
         on the edge of (`action` "lie") `support`; `sit_down` / `lie_down` then turn and step
         the rest of the way. To a seat of the scene's `instance_id` the spot is
-        `scenes.navigation.approach_pose(..., "sit")`; a bed's approach pose faces its foot
+        `scenes.approach.approach_pose(..., "sit")`; a bed's approach pose faces its foot
         end, while lying starts from a long side, so lying walks to `approach_xy` instead."""
         here = self.last.ankles[0].mean(0)[:2]
         if action == "sit" and instance_id is not None and self.scene is not None:
-            from scenes.navigation import approach_pose
+            from scenes.approach import approach_pose
 
             xy, _ = approach_pose(self.scene, instance_id, "sit", self.grid(), start_xy=here)
             return self.walk_to(xy, speed)

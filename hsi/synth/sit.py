@@ -35,8 +35,8 @@ from dataclasses import asdict, dataclass
 
 import numpy as np
 
-from hsi.synth.body import BodyShape, PoseTracks, assemble, forward_of
 from hsi.synth.keys import ramp, track, unwrap_to
+from hsi.synth.parametric_body import BodyShape, PoseTracks, assemble, forward_of
 from hsi.synth.posing import (
     fit_pelvis_height,
     hip_offsets,

@@ -23,7 +23,7 @@ from typing import Any
 
 import numpy as np
 
-from msq.atomic import atomic_path
+from msq_hsi.atomic import atomic_path
 
 
 class DatasetError(ValueError):

@@ -38,7 +38,7 @@ import numpy as np
 from scipy.interpolate import CubicSpline, PchipInterpolator
 from scipy.ndimage import gaussian_filter1d, maximum_filter1d
 
-from hsi.synth.body import BodyShape, PoseTracks, assemble, forward_of, max_pelvis_height
+from hsi.synth.parametric_body import BodyShape, PoseTracks, assemble, forward_of, max_pelvis_height
 from msq.motion import Motion
 
 FPS = 30.0

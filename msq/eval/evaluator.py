@@ -28,9 +28,9 @@ import torch
 from safetensors import safe_open
 from safetensors.torch import save as save_safetensors
 
-from msq.atomic import atomic_path, write_text_atomic
 from msq.eval import metrics as M
 from msq.eval.model import EvaluatorConfig, TextMotionEvaluator
+from msq_hsi.atomic import atomic_path, write_atomic
 
 CONFIG_NAME = "config.json"
 WEIGHTS_NAME = "model.safetensors"
@@ -51,7 +51,7 @@ def save_evaluator(model: TextMotionEvaluator, directory: str | os.PathLike,
         tmp.write_bytes(save_safetensors(tensors, metadata={"format": "pt"}))
     payload = {"format": FORMAT, "format_version": 1, "config": asdict(model.config),
                "num_parameters": model.num_parameters(), **(extra or {})}
-    write_text_atomic(directory / CONFIG_NAME, json.dumps(payload, indent=1) + "\n")
+    write_atomic(directory / CONFIG_NAME, json.dumps(payload, indent=1) + "\n")
     return directory
 
 
@@ -63,7 +63,7 @@ def load_evaluator(directory: str | os.PathLike) -> tuple[TextMotionEvaluator, d
         if not path.is_file():
             raise FileNotFoundError(f"evaluator file not found: {path} (an evaluator folder "
                                     f"holds {CONFIG_NAME} and {WEIGHTS_NAME}; train one with "
-                                    "python -m msq.eval.train)")
+                                    "python -m msq.eval.train_evaluator)")
     try:
         payload = json.loads(cfg_path.read_text())
     except (OSError, UnicodeDecodeError, json.JSONDecodeError) as err:

@@ -30,10 +30,10 @@ from typing import Any
 
 import numpy as np
 
-from msq.atomic import write_text_atomic
 from msq.config import ConfigError, compose
 from msq.eval import metrics as M
 from msq.eval.heldout import HeldOut, load_heldout, load_triplets, subset
+from msq_hsi.atomic import write_atomic
 
 SECTIONS = ("t2m", "control", "inpaint", "edit")
 INPAINT_MODES = ("prefix", "suffix", "inbetween", "upper", "lower")
@@ -89,7 +89,8 @@ def check_config(cfg: TasksEvalConfig) -> None:
         raise ConfigError(f"sections={cfg.sections}: expected a non-empty subset of "
                           f"{list(SECTIONS)}")
     need = [("checkpoint", cfg.checkpoint, "config.json", "a generator bundle"),
-            ("evaluator", cfg.evaluator, "config.json", "an evaluator (python -m msq.eval.train)"),
+            ("evaluator", cfg.evaluator, "config.json",
+             "an evaluator (python -m msq.eval.train_evaluator)"),
             ("heldout", cfg.heldout, None, "a folder of captioned Motion NPZ")]
     if "edit" in cfg.sections and cfg.edit_checkpoint is not None:
         need += [("edit_checkpoint", cfg.edit_checkpoint, "config.json",
@@ -424,8 +425,8 @@ def run(cfg: TasksEvalConfig, command: str | None = None) -> dict[str, Any]:
 def _write(payload: dict[str, Any], json_path: Path, md_path: Path, render) -> None:
     secs = payload["sections"]
     payload["sections"] = {n: secs[n] for n in SECTIONS if n in secs}
-    write_text_atomic(json_path, json.dumps(payload, indent=1, allow_nan=True) + "\n")
-    write_text_atomic(md_path, render(payload))
+    write_atomic(json_path, json.dumps(payload, indent=1, allow_nan=True) + "\n")
+    write_atomic(md_path, render(payload))
 
 
 def main(overrides: list[str] | None = None) -> None:

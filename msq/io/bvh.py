@@ -17,7 +17,6 @@ from pathlib import Path
 import numpy as np
 from scipy.spatial.transform import Rotation
 
-from msq.atomic import atomic_path
 from msq.axes import zup_to_yup
 from msq.io.retarget import (
     RetargetError,
@@ -29,6 +28,7 @@ from msq.io.retarget import (
 from msq.kinematics import fit_rest_offsets, inverse_kinematics
 from msq.motion import Motion
 from msq.skeleton import JOINT_NAMES, NUM_JOINTS, PARENTS
+from msq_hsi.atomic import atomic_path
 
 CHANNEL_NAMES = ("Xposition", "Yposition", "Zposition", "Xrotation", "Yrotation", "Zrotation")
 

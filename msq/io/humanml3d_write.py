@@ -10,7 +10,6 @@ from typing import Any
 
 import numpy as np
 
-from msq.atomic import atomic_path, write_text_atomic
 from msq.axes import zup_to_yup
 from msq.io.humanml3d import (
     FEATURES_DIR,
@@ -22,6 +21,7 @@ from msq.io.humanml3d import (
     HumanML3DSample,
 )
 from msq.motion import MotionError, validate_joints
+from msq_hsi.atomic import atomic_path, write_atomic
 
 
 def _save_npy(path: Path, arr: np.ndarray) -> None:
@@ -30,7 +30,7 @@ def _save_npy(path: Path, arr: np.ndarray) -> None:
 
 
 def _save_text(path: Path, text: str) -> None:
-    write_text_atomic(path, text)
+    write_atomic(path, text)
 
 
 def _check_id(cid: Any) -> str:

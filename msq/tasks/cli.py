@@ -129,7 +129,7 @@ def _load(cfg: SamplingConfig) -> Generator:
 
 def _write(motion: Motion, out: Path, video: Path | None) -> str:
     if video is not None:
-        from msq.video import write_video
+        from msq.skeleton_video import write_video
 
         write_video(motion.joints, video, motion.fps, title=motion.text)
     motion.save(out)

@@ -1,1 +1,1 @@
-"""Training loops: `msq.train.tokenizer` (the MSQ tokenizer), with its data and metrics."""
+"""Training loops: `msq.train.train_tokenizer` (the MSQ tokenizer), with its data and metrics."""

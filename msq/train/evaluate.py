@@ -14,10 +14,10 @@ from pathlib import Path
 
 import torch
 
-from msq.atomic import write_text_atomic
-from msq.config import SHARED_DATA
 from msq.train import data as D
 from msq.train.metrics import evaluate_reconstruction, mpjpe
+from msq_hsi.atomic import write_atomic
+from msq_hsi.paths import data_root
 
 
 @dataclass
@@ -120,14 +120,14 @@ def evaluate_checkpoint(cfg: EvalConfig) -> dict:
                     "synthetic_heldout": evaluate_reconstruction(model, x, n)}
     per_take = {}
     for take in cfg.cmu_takes:
-        clips = D.encode_motions(D.load_cmu(SHARED_DATA / "cmu", [take]), rep, fps, "cmu")
+        clips = D.encode_motions(D.load_cmu(data_root() / "cmu", [take]), rep, fps, "cmu")
         x, n = windows_tensor(clips, cfg.window)
         r = evaluate_reconstruction(model, x, n)
         per_take[take] = {k: r[k] for k in ("mpjpe_mm", "mpjpe_root_mm", "mpjpe_local_mm",
                                              "pelvis_mm", "frames")}
     report["cmu"] = per_take
     if cfg.out:
-        write_text_atomic(cfg.out, json.dumps(report, indent=1) + "\n")
+        write_atomic(cfg.out, json.dumps(report, indent=1) + "\n")
     return report
 
 

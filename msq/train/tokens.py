@@ -29,10 +29,10 @@ import numpy as np
 import torch
 from torch import Tensor
 
-from msq.atomic import atomic_path
 from msq.motion import Motion, validate_fps, validate_joints
 from msq.tokenizer import MSQTokenizer
 from msq.transformer import Condition
+from msq_hsi.atomic import atomic_path
 
 TASKS = ("t2m", "edit")
 

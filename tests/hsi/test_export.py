@@ -12,8 +12,8 @@ import pytest
 import trimesh
 from scipy.spatial.transform import Rotation
 
-from hsi import body, plugins
 from hsi import export as ex
+from hsi import plugins
 from hsi.export import (
     accessor_array,
     export,
@@ -22,6 +22,7 @@ from hsi.export import (
     read_export_npz,
     scene_joints,
 )
+from hsi.scoring import body_proxy as body
 from msq.axes import zup_to_yup
 from msq.io import load_bvh
 from msq.motion import Motion

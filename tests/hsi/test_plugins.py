@@ -128,7 +128,7 @@ def test_demo_loader_names(monkeypatch):
     import types
 
     seen = []
-    monkeypatch.setitem(sys.modules, "scenes.procedural", types.SimpleNamespace(
+    monkeypatch.setitem(sys.modules, "scenes.demo", types.SimpleNamespace(
         demo_scene=lambda name, **kw: seen.append(name) or name))
     assert plugins.get("scene_loader", "demo")("living_room") == "demo:living_room"
     assert plugins.load_scene("demo:living_room") == "demo:living_room"

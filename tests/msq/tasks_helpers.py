@@ -7,15 +7,15 @@ from __future__ import annotations
 
 import torch
 
-from msq.config import REPO_ROOT
 from msq.length import LengthConfig, LengthEstimator
 from msq.motion import Motion
 from msq.tokenizer import MSQTokenizer
 from msq.transformer import MaskedTransformer, TransformerConfig
 from msq.transformer_io import Generator
+from msq_hsi.paths import CHECKOUT
 from tests.msq.test_tokenizer import walk
 
-TOKENIZER = REPO_ROOT / "checkpoints" / "msq-h3d263"
+TOKENIZER = CHECKOUT / "checkpoints" / "msq-h3d263"
 MAX_STEPS = 24   # 96 frames at 4x: the tiny model's longest window
 
 

@@ -193,11 +193,11 @@ def test_bf16_mostly_agrees_with_fp32_on_the_shipped_model() -> None:
     """On the shipped text-to-motion bundle and a real prompt, greedy bf16 decoding picks the
     fp32 path's code for most tokens (measured 393 of 420, 93.6%, with the shipped bundle; a
     random id would agree 0.1% of the time): the speed-up keeps the model's output."""
-    from msq.config import REPO_ROOT
     from msq.tasks import generate_ids
     from msq.transformer_io import load_generator
+    from msq_hsi.paths import CHECKOUT
 
-    gen = load_generator(REPO_ROOT / "checkpoints" / "msq-t2m")
+    gen = load_generator(CHECKOUT / "checkpoints" / "msq-t2m")
     texts = ["a person walks forward and sits down on a chair", "a person walks in a circle"]
     kw = dict(cfg_scale=4.0, temperature=0.0, seed=0)
     a, _ = generate_ids(gen, texts, [196, 196], **kw)

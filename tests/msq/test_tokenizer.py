@@ -13,7 +13,6 @@ import torch
 from omegaconf import OmegaConf
 
 from msq.axes import yup_to_zup
-from msq.config import CONFIG_DIR
 from msq.kinematics import forward_kinematics
 from msq.representation import get_representation
 from msq.rotation import qmul, qyaw
@@ -27,6 +26,7 @@ from msq.tokenizer import (
     tokenizer_config,
 )
 from msq.tokenizer_modules import batch_interpolation, interpolate, interpolation_matrix
+from msq_hsi.paths import config_dir
 
 SMALL = dict(width=32, latent_dim=16)
 
@@ -326,7 +326,7 @@ def test_reconstruction_reaches_every_scale_encoder():
         assert grad > 1e-3, f"encoder of scale {s} gets no reconstruction gradient"
 
 def test_yaml_matches_the_dataclass_and_default_size():
-    yaml_cfg = OmegaConf.load(CONFIG_DIR / "tokenizer" / "default.yaml")
+    yaml_cfg = OmegaConf.load(config_dir() / "tokenizer" / "default.yaml")
     merged = OmegaConf.to_object(OmegaConf.merge(OmegaConf.structured(TokenizerConfig), yaml_cfg))
     assert merged == TokenizerConfig()
     assert tokenizer_config(["tokenizer.width=48", "tokenizer.scales=4"]).width == 48

@@ -8,9 +8,10 @@ import numpy as np
 import pytest
 import trimesh
 
+from scenes.demo import demo_scene
 from scenes.export import export_glb, export_scannet, glb_nodes
 from scenes.loaders import load_scene
-from scenes.procedural import demo_scene, generate_scene
+from scenes.procedural import generate_scene
 
 
 @pytest.fixture(scope="module")

@@ -10,6 +10,7 @@ import pytest
 
 from scenes import furniture, models
 from scenes.furniture import KINDS, footprint, make_furniture, sample_params, support_surface
+from scenes.mesh_io import MissingTextureWarning
 
 SEATED = ("chair", "armchair", "sofa", "bed", "stool", "toilet", "bench")
 NYU40 = {"chair": 5, "armchair": 5, "sofa": 6, "bed": 4, "table": 7, "coffee_table": 7,
@@ -96,7 +97,7 @@ def polyhaven():
     if len(models.polyhaven_models()) < len(models.POLYHAVEN):
         pytest.skip("../shared/data/furniture is absent: the Poly Haven models are needed here")
     with warnings.catch_warnings():
-        warnings.simplefilter("ignore", models.MissingTextureWarning)
+        warnings.simplefilter("ignore", MissingTextureWarning)
         return {n: models.load_polyhaven(n) for n in models.POLYHAVEN}
 
 
@@ -134,7 +135,7 @@ def test_polyhaven_sofa_faces_plus_y_and_has_a_seat(polyhaven):
 
 def test_missing_textures_warn(polyhaven):
     models._polyhaven.cache_clear()
-    with pytest.warns(models.MissingTextureWarning, match="nor_gl"):
+    with pytest.warns(MissingTextureWarning, match="nor_gl"):
         models.load_polyhaven("wooden_table_02")
     assert models.load_model("polyhaven:wooden_table_02").extents == pytest.approx(
         polyhaven["wooden_table_02"].extents)

@@ -12,6 +12,7 @@ import trimesh
 
 from scenes import models
 from scenes.layout import Layout, LayoutError, build_scene, load_layout, read_layout
+from scenes.mesh_io import MissingTextureWarning
 from scenes.scene import Scene
 
 LAYOUT = {
@@ -111,7 +112,7 @@ def test_model_objects():
     data = {"room": {"width": 5, "depth": 4}, "objects": [
         {"label": "sofa", "model": "polyhaven:sofa_03", "position": [0, -1.5]}]}
     with warnings.catch_warnings():
-        warnings.simplefilter("ignore", models.MissingTextureWarning)
+        warnings.simplefilter("ignore", MissingTextureWarning)
         scene = build_scene(Layout.from_dict(data))
     rec = scene.meta["objects"]["2"]
     assert rec["source"] == "model:polyhaven:sofa_03" and rec["kind"] == "sofa"

@@ -11,18 +11,17 @@ import numpy as np
 import pytest
 import trimesh
 
-from scenes import loaders, models, ply
-from scenes.loaders import (
+from scenes import mesh_io, models
+from scenes.labels import clean_label, guess_nyu40
+from scenes.loaders import load_scene
+from scenes.mesh_io import (
     Y_UP_TO_Z_UP,
     EmptySceneError,
     MissingTextureWarning,
     NonFiniteVertexError,
     PointCloudError,
     UnknownFormatError,
-    clean_label,
-    guess_nyu40,
     load_mesh,
-    load_scene,
 )
 from scenes.scannet import write_scannet
 from scenes.scene import Scene
@@ -187,7 +186,7 @@ def test_dispatch(tmp_path, monkeypatch):
     write_scannet(scene, tmp_path / "scene0007_00", "scene0007_00")
     assert load_scene(tmp_path / "scene0007_00", normalize=False).labels == ["a"]
     calls = []
-    monkeypatch.setitem(sys.modules, "scenes.procedural", types.SimpleNamespace(
+    monkeypatch.setitem(sys.modules, "scenes.demo", types.SimpleNamespace(
         demo_scene=lambda name, **kw: calls.append(("demo", name, kw)) or scene))
     monkeypatch.setitem(sys.modules, "scenes.layout", types.SimpleNamespace(
         load_layout=lambda path, **kw: calls.append(("layout", Path(path).name, kw)) or scene))
@@ -225,19 +224,13 @@ def test_load_mesh_file_reads_as_load_mesh(tmp_path):
                                   np.tile([200, 30, 40, 255], (8, 1)))  # vertex colours kept
     plain = models.load_mesh_file(_write(tmp_path / "plain.stl", trimesh.creation.box()))
     np.testing.assert_array_equal(plain.visual.vertex_colors,
-                                  np.tile(loaders.GREY, (len(plain.vertices), 1)))  # opaque grey
+                                  np.tile(mesh_io.GREY, (len(plain.vertices), 1)))  # opaque grey
     obj = tmp_path / "tex.obj"
     obj.write_text("mtllib absent.mtl\nv 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n")
     with pytest.warns(MissingTextureWarning, match="absent.mtl"):
         models.load_mesh_file(obj)
     with pytest.raises(FileNotFoundError, match="mesh file not found"):
         models.load_mesh_file(tmp_path / "nothing.glb")
-
-
-def test_one_definition_re_exported():
-    assert models.MissingTextureWarning is MissingTextureWarning
-    assert models.Y_UP_TO_Z_UP is Y_UP_TO_Z_UP
-    assert loaders.read_ply is ply.read_ply and loaders.write_ply is ply.write_ply
 
 
 def _write(path: Path, mesh: trimesh.Trimesh) -> Path:

@@ -11,8 +11,8 @@ import pytest
 import trimesh
 from scipy.spatial import ConvexHull
 
-from scenes import approach, navigation
 from scenes.approach import approach_pose, heading, yaw_of
+from scenes.demo import demo_scene
 from scenes.navigation import (
     NavigationConfig,
     NavigationError,
@@ -22,7 +22,6 @@ from scenes.navigation import (
     plan_path,
     resample_path,
 )
-from scenes.procedural import demo_scene
 from scenes.scene import Scene
 
 MARGIN = 0.2
@@ -88,10 +87,10 @@ def test_config_default_yaml_matches_dataclass() -> None:
 def test_config_is_a_hydra_structured_schema() -> None:
     from omegaconf import OmegaConf
 
-    from scenes.navigation import CONFIG_DIR
+    from msq_hsi.paths import config_dir
 
     schema = OmegaConf.structured(NavigationConfig)
-    merged = OmegaConf.merge(schema, OmegaConf.load(CONFIG_DIR / "default.yaml"),
+    merged = OmegaConf.merge(schema, OmegaConf.load(config_dir() / "navigation" / "default.yaml"),
                              OmegaConf.from_dotlist(["margin=0.25"]))
     cfg = OmegaConf.to_object(merged)
     assert isinstance(cfg, NavigationConfig) and cfg.margin == 0.25
@@ -300,6 +299,3 @@ def test_demo_room_every_object_is_reachable() -> None:
             np.testing.assert_allclose(path[-1], xy)
 
 
-def test_approach_names_still_import_from_navigation():
-    for name in ("approach_pose", "object_front", "heading", "yaw_of"):
-        assert getattr(navigation, name) is getattr(approach, name)

@@ -7,16 +7,17 @@ from __future__ import annotations
 import hashlib
 import itertools
 import warnings
-from pathlib import Path
 
 import numpy as np
 import pytest
 from omegaconf import OmegaConf
 
-from scenes import demo, models, placement, procedural
+from msq_hsi.paths import config_dir
+from scenes import models
 from scenes.demo import demo_layout, demo_scene, list_demo_scenes
 from scenes.layout import Layout, Room
 from scenes.loaders import load_scene
+from scenes.mesh_io import MissingTextureWarning
 from scenes.placement import reachability
 from scenes.procedural import (
     RoomConfig,
@@ -30,7 +31,6 @@ from scenes.scene import OrientedBox, Scene
 
 SEEDS = range(12)
 WALL_KINDS = {"sofa", "bed", "bookshelf", "cabinet", "desk", "wardrobe", "toilet"}
-CONFIG_DIR = Path(__file__).resolve().parents[2] / "configs"
 
 
 def _polygon(box: OrientedBox) -> np.ndarray:
@@ -150,7 +150,7 @@ def test_real_models_when_present():
         pytest.skip("../shared/data/furniture is absent: the Poly Haven models are needed here")
     used = set()
     with warnings.catch_warnings():
-        warnings.simplefilter("ignore", models.MissingTextureWarning)
+        warnings.simplefilter("ignore", MissingTextureWarning)
         for seed in range(4):
             scene = generate_scene(seed, {"real_models": 1.0, "room_type": "living_room"})
             check_scene(scene)
@@ -217,7 +217,7 @@ def test_room_config_checks_keys():
 def test_hydra_scene_group(name):
     from hydra import compose, initialize_config_dir
 
-    with initialize_config_dir(config_dir=str(CONFIG_DIR / "scene"), version_base="1.3"):
+    with initialize_config_dir(config_dir=str(config_dir() / "scene"), version_base="1.3"):
         cfg = compose(config_name=name)
     typed = OmegaConf.to_object(OmegaConf.merge(OmegaConf.structured(SceneConfig), cfg))
     assert isinstance(typed.generator, RoomConfig)
@@ -247,9 +247,3 @@ def test_reachability_finds_a_walled_in_object():
     assert reachability(room, boxes[1:], start=(0.0, -1.0)).all_reachable
 
 
-def test_old_import_paths_re_export():
-    """scenes.procedural was the home of the placement checks and the demo rooms."""
-    for name in ("boxes_overlap", "box_inside", "reachability", "Reachability"):
-        assert getattr(procedural, name) is getattr(placement, name)
-    for name in ("demo_layout", "demo_scene", "list_demo_scenes"):
-        assert getattr(procedural, name) is getattr(demo, name)

@@ -10,9 +10,10 @@ import numpy as np
 import pytest
 import trimesh
 
-from scenes.loaders import PointCloudError, load_scene
+from scenes.demo import demo_scene
+from scenes.loaders import load_scene
+from scenes.mesh_io import PointCloudError
 from scenes.ply import read_ply
-from scenes.procedural import demo_scene
 from scenes.scannet import (
     MissingSegmentsError,
     NoFloorError,

@@ -10,26 +10,22 @@ import numpy as np
 import pytest
 import yaml
 
-from hsi import body
+from hsi.scoring import body_proxy as body
 from hsi.synth import placement as geo
-from hsi.synth.align import (
-    AlignConfig,
-    align_motion,
-    normalise_action,
-    placement_errors,
-    prepare_scene,
-)
-from hsi.synth.body import BodyShape
+from hsi.synth.align import align_motion, normalise_action, placement_errors, prepare_scene
+from hsi.synth.config import AlignConfig
+from hsi.synth.parametric_body import BodyShape
 from hsi.synth.segments import action_clip, facing, segment_motion
 from hsi.synth.sit import synth_sit_down
 from hsi.synth.supports import estimate_supports, meta_supports, scene_supports
 from hsi.synth.walk import synth_walk
-from msq.config import CONFIG_DIR
 from msq.io import load_bvh
 from msq.motion import Motion
+from msq_hsi.paths import config_dir
+from scenes.demo import demo_scene
 from scenes.furniture import KINDS, resolve_params
 from scenes.layout import Layout, PlacedObject, Room, build_scene
-from scenes.procedural import demo_scene, generate_scene
+from scenes.procedural import generate_scene
 from scenes.scene import Scene
 
 SHAPE = BodyShape.from_height(1.72)
@@ -53,7 +49,7 @@ def chair_room() -> Scene:
 
 
 def test_config_file_matches_the_dataclass():
-    data = yaml.safe_load((CONFIG_DIR / "synth" / "align.yaml").read_text())
+    data = yaml.safe_load((config_dir() / "synth" / "align.yaml").read_text())
     assert AlignConfig.load() == AlignConfig(**data)
     assert set(data) == {f.name for f in dataclasses.fields(AlignConfig)}
     with pytest.raises(KeyError, match="unknown"):

@@ -12,16 +12,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from hsi.synth.dataset import (
-    SynthConfig,
-    SynthError,
-    SynthInterrupted,
-    file_hashes,
-    generate,
-    save_npz,
-    split_of,
-    synth_config,
-)
+from hsi.synth.config import SynthConfig, SynthError, synth_config
+from hsi.synth.dataset import SynthInterrupted, file_hashes, generate, save_npz, split_of
 from hsi.synth.humanise import ANNOTATION_FIELDS, SynthDataset
 from msq.motion import Motion
 

@@ -7,7 +7,6 @@ import dataclasses
 import numpy as np
 import pytest
 
-from hsi.synth.body import BodyShape
 from hsi.synth.edits import (
     EDITS,
     ParamChange,
@@ -19,10 +18,11 @@ from hsi.synth.edits import (
     sit_recipe,
     walk_recipe,
 )
+from hsi.synth.parametric_body import BodyShape
 from hsi.synth.segments import count_steps, trunk_tilt
 from hsi.synth.supports import meta_supports
 from hsi.synth.walk import WalkStyle
-from scenes.procedural import demo_scene
+from scenes.demo import demo_scene
 
 SHAPE = BodyShape.from_height(1.72)
 PATH = np.array([[0.0, 0.0], [0.0, 4.0]])

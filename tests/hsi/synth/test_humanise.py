@@ -27,7 +27,7 @@ from hsi.synth.humanise import (
     write_annotations,
     write_humanise_motion,
 )
-from scenes.procedural import demo_scene
+from scenes.demo import demo_scene
 from scenes.scannet import write_scannet
 
 # the header and first row of HUMANISE's re-formatted annotation.csv (dataset/dataset.md)

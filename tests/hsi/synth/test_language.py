@@ -5,7 +5,6 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from hsi.synth.body import BodyShape
 from hsi.synth.language import (
     PHRASES,
     VERBS,
@@ -14,6 +13,7 @@ from hsi.synth.language import (
     number_word,
     parse_reference,
 )
+from hsi.synth.parametric_body import BodyShape
 from hsi.synth.relations import (
     Reference,
     RelationConfig,
@@ -27,9 +27,10 @@ from hsi.synth.segments import Segment, count_steps, segment_motion
 from hsi.synth.walk import synth_walk
 from msq.io import load_bvh
 from msq.motion import Motion
+from scenes.demo import demo_scene
 from scenes.furniture import KINDS, resolve_params
 from scenes.layout import Door, Layout, PlacedObject, Room, build_scene
-from scenes.procedural import demo_scene, generate_scene
+from scenes.procedural import generate_scene
 
 
 def _room(*pieces, door=None, size=(6.0, 5.0)):

@@ -5,8 +5,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from hsi.synth.body import BodyShape
 from hsi.synth.lie import BACK_CLEARANCE, plan_lie, synth_get_up, synth_lie_down
+from hsi.synth.parametric_body import BodyShape
 from hsi.synth.posing import to_support
 from hsi.synth.quality import check_motion, foot_contacts
 from hsi.synth.realism import trunk_pitch

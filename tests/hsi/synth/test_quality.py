@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from hsi.synth.body import BodyShape, PoseTracks, assemble
+from hsi.synth.parametric_body import BodyShape, PoseTracks, assemble
 from hsi.synth.quality import (
     MAX_ACCELERATION,
     accelerations,

@@ -8,7 +8,7 @@ import math
 import numpy as np
 import pytest
 
-from hsi.synth.body import BodyShape, PoseTracks, assemble
+from hsi.synth.parametric_body import BodyShape, PoseTracks, assemble
 from hsi.synth.quality import foot_contacts, runs
 from hsi.synth.realism import (
     REAL_FPS,

@@ -6,7 +6,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from hsi.synth.body import BodyShape, PoseTracks, assemble
+from hsi.synth.parametric_body import BodyShape, PoseTracks, assemble
 from hsi.synth.posing import to_support
 from hsi.synth.quality import MAX_ACCELERATION, accelerations, check_motion
 from hsi.synth.sequence import (
@@ -18,8 +18,8 @@ from hsi.synth.sequence import (
     walk_and_sit,
 )
 from hsi.synth.sit import HIP_CLEARANCE
+from scenes.demo import demo_scene
 from scenes.furniture import support_surface
-from scenes.procedural import demo_scene
 
 JOIN_ACCELERATION = 60.0  # m/s^2 within 3 frames of a join: well under the 110 bound
 

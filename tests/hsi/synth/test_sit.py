@@ -5,15 +5,15 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from hsi.synth.body import BodyShape
+from hsi.synth.parametric_body import BodyShape
 from hsi.synth.posing import to_support
 from hsi.synth.quality import check_motion
 from hsi.synth.realism import measure_sit_stand, trunk_pitch
 from hsi.synth.segments import facing
 from hsi.synth.sit import HIP_CLEARANCE, plan_sit, synth_sit_down, synth_stand_up
+from scenes.approach import approach_pose, heading
+from scenes.demo import demo_scene
 from scenes.furniture import sample_params, support_surface
-from scenes.navigation import approach_pose, heading
-from scenes.procedural import demo_scene
 
 KINDS = ("chair", "armchair", "sofa", "stool", "bench", "toilet")
 

@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from hsi.synth.body import BodyShape, reach_violation
+from hsi.synth.parametric_body import BodyShape, reach_violation
 from hsi.synth.quality import check_motion, gait_metrics
 from hsi.synth.walk import (
     WalkStyle,
@@ -181,8 +181,9 @@ def _seat_ids(scene) -> list[int]:
 def seat_paths():
     """(room, seat id, start, A* path) to the sit approach pose of every seat of the three demo
     rooms, from the reported start (living room) and two seeded free cells per seat."""
-    from scenes.navigation import NoPathError, approach_pose
-    from scenes.procedural import demo_scene
+    from scenes.approach import approach_pose
+    from scenes.demo import demo_scene
+    from scenes.navigation import NoPathError
 
     out = []
     rng = np.random.default_rng(2024)
@@ -225,8 +226,8 @@ def test_quality_on_astar_paths_to_every_seat(seat_paths):
 def test_reported_armchair_paths_over_many_bodies():
     """The report's case: (1.5, -1.5) to each armchair's sit approach pose in the living room,
     30 sampled bodies each (rng = default_rng(seed), as reported)."""
-    from scenes.navigation import approach_pose
-    from scenes.procedural import demo_scene
+    from scenes.approach import approach_pose
+    from scenes.demo import demo_scene
 
     scene = demo_scene("demo:living_room")
     grid = OccupancyGrid.from_scene(scene)

@@ -11,7 +11,7 @@ from safetensors.torch import load_file
 from msq.axes import yup_to_zup
 from msq.eval import Evaluator
 from msq.eval.evaluator import EvaluatorCheckpointError, pad_features
-from msq.eval.train import train, train_config
+from msq.eval.train_evaluator import train, train_config
 from msq.motion import Motion
 from msq.skeleton import CANONICAL_BONE_LENGTHS, PARENTS, RAW_OFFSETS
 

@@ -13,13 +13,14 @@ import numpy as np
 import pytest
 import torch
 
-from msq.config import REPO_ROOT, ConfigError
+from msq.config import ConfigError
 from msq.motion import Motion
 from msq.transformer_io import save_generator
+from msq_hsi.paths import CHECKOUT
 from tests.msq.tasks_helpers import tiny_generator
 from tests.msq.test_tokenizer import walk
 
-EVALUATOR = REPO_ROOT / "checkpoints" / "msq-eval"   # shipped with the repository
+EVALUATOR = CHECKOUT / "checkpoints" / "msq-eval"   # shipped with the repository
 CAPTIONS = ["a person walks forward slowly", "someone strolls while turning left",
             "a man marches quickly ahead", "the person walks in a wide curve",
             "a person takes brisk steps", "someone ambles forward", "a walker turns right",
@@ -164,7 +165,7 @@ def heldout_windows(tmp_path_factory) -> Path:
     """A small held-out caption corpus, built the way the shipped table's is (held-out seeds)."""
     import sys
 
-    sys.path.insert(0, str(REPO_ROOT / "tools"))
+    sys.path.insert(0, str(CHECKOUT / "tools"))
     import make_caption_corpus
 
     out = tmp_path_factory.mktemp("heldout")

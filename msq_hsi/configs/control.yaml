@@ -1,0 +1,16 @@
+# msq control: pelvis trajectory -> motion (msq.tasks.control; msq.tasks.cli.ControlConfig).
+trajectory: ???     # .npy (T, 3) pelvis positions, metres, z-up, at the tokenizer's fps (20)
+text: null          # optional description
+length: null        # frames >= T (the rest is free); null = T
+heading: travel     # travel: the root faces where the pelvis goes | none: root rotation 0
+root: trajectory    # trajectory: the asked root replaces the decoded one (exact path) | generated
+steps: 5
+cfg: 4.0
+checkpoint: checkpoints/msq-t2m   # generator bundle (msq.transformer_io.save_generator)
+text_model: null    # text-encoder folder; null = the bundle's (MiniLM by default)
+out: ???            # output Motion NPZ
+video: null         # optional MP4 of the result (msq.skeleton_video)
+temperature: 1.0
+top_k: null         # sample among the k most likely codes; null = all
+seed: 0
+precision: fp32     # fp32 | bf16 (bfloat16 autocast: faster on CPUs with bf16 units, ids not bit-exact)

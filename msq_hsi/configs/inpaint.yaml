@@ -1,0 +1,16 @@
+# msq inpaint: regenerate part of a motion (msq.tasks.inpaint; msq.tasks.cli.InpaintConfig).
+source: ???         # .npz or .bvh motion; resampled to the tokenizer's fps
+mode: prefix        # prefix | suffix | inbetween (temporal) | upper | lower (body region to redo)
+text: null          # optional description
+keep: null          # temporal modes: fraction of frames kept (null = 0.3)
+fps: null           # the source's frame rate when its file stores none
+steps: 5
+cfg: 4.0
+checkpoint: checkpoints/msq-t2m   # generator bundle (msq.transformer_io.save_generator)
+text_model: null    # text-encoder folder; null = the bundle's (MiniLM by default)
+out: ???            # output Motion NPZ
+video: null         # optional MP4 of the result (msq.skeleton_video)
+temperature: 1.0
+top_k: null         # sample among the k most likely codes; null = all
+seed: 0
+precision: fp32     # fp32 | bf16 (bfloat16 autocast: faster on CPUs with bf16 units, ids not bit-exact)

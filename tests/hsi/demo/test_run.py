@@ -1,0 +1,64 @@
+"""The quick-start demo: the scene pipeline (self-contained) and the mocap pipeline (real take)."""
+
+import json
+
+import numpy as np
+import pytest
+
+from hsi.demo.run import DemoConfig, run_demo
+from hsi.render.video_writer import read_video_info
+from msq.motion import Motion
+
+
+@pytest.fixture(scope="module")
+def demo(tmp_path_factory):
+    out = tmp_path_factory.mktemp("demo")
+    cfg = DemoConfig(out=str(out), plot_frames=4, width=160, height=120)
+    return out, run_demo(cfg)
+
+
+def test_scene_pipeline(demo):
+    out, summary = demo
+    sc = summary["scene"]
+    assert sc["target"]["label"] == "sofa" and "sofa" in sc["text"]
+    assert sc["quality_passed"], sc["quality_failures"]
+    f = sc["scores"]
+    # the body ends seated on the sofa: touching it, in contact, and not inside anything
+    assert f["goal_distance"] < 0.05 and f["non_collision"] > 0.995 and f["contact"] > 0.5
+    assert f["floor_penetration_max"] < 0.02 and f["foot_skating"] < 0.05
+    info = read_video_info(out / "scene.mp4")
+    assert (info["frames"], info["width"], info["height"]) == (sc["frames"], 160, 120)
+    motion = Motion.load(out / "scene_motion.npz")
+    assert motion.num_frames == sc["frames"] and motion.text == sc["text"]
+    scores = json.loads((out / "scene_motion.scores.json").read_text())
+    assert scores["goal_distance"] == pytest.approx(f["goal_distance"])
+    for name in ("scene_sheet.png", "scene_motion.bvh", "scene_motion.glb"):
+        assert (out / name).stat().st_size > 0
+
+
+def test_mocap_pipeline(cmu_dir, demo):
+    out, summary = demo
+    s = summary["mocap"]
+    for name in ("motion.npz", "motion.bvh", "h3d263.npy", "skeleton.png"):
+        assert (out / name).is_file() and (out / name).stat().st_size > 0, name
+    assert not list(out.glob(".*part")), "temporary files left behind"
+    assert json.loads((out / "summary.json").read_text()) == json.loads(json.dumps(summary))
+    motion = Motion.load(out / "motion.npz")
+    assert motion.num_frames == s["frames"] and motion.fps == 120.0
+    # CMU subject 131 measures 1.45 m by the head-joint proxy (see tests/msq/io/test_bvh.py)
+    assert 1.40 < s["standing_height_m"] < 1.95
+    assert s["h3d263"]["dim"] == 263 and s["h3d263"]["mean_mm"] < 1.0
+    assert s["joints66"]["max_mm"] == 0.0
+    assert s["bvh_roundtrip"]["mean_mm"] < 10.0
+    assert np.load(out / "h3d263.npy").shape == (s["h3d263"]["frames"], 263)
+    import matplotlib.image
+
+    png = matplotlib.image.imread(out / "skeleton.png")
+    assert png.shape[0] > 100 and png.shape[1] > 4 * 100
+    assert (png[..., :3].mean(-1) < 0.5).mean() > 0.001  # skeleton lines, not a blank plot
+
+
+def test_demo_rejects_missing_take(tmp_path):
+    with pytest.raises(FileNotFoundError):
+        run_demo(DemoConfig(take=str(tmp_path / "nope.bvh"), out=str(tmp_path / "o"),
+                            width=160, height=120))
