@@ -14,9 +14,12 @@ def _demo(overrides: list[str]) -> None:
 
 
 COMMANDS = {
+    "generate": Command("a scene and a sentence -> motion in the scene: scene=... text=\"...\" "
+                        "out=DIR (configs/hsi_generate.yaml)",
+                        lambda o: __import__("hsi.generate_cmd", fromlist=["main"]).main(o)),
     "demo": Command("run the main job on the default input (configs/demo.yaml)", _demo),
     "score": Command("HUMANISE figures of a motion in a scene (configs/score.yaml)",
-                     lambda o: __import__("hsi.scoring.scorer", fromlist=["main"]).main(o)),
+                     lambda o: __import__("hsi.scoring.score_cmd", fromlist=["main"]).main(o)),
     "render": Command("render a motion in a scene to MP4/GIF/PNG (configs/render/default.yaml)",
                       lambda o: __import__("hsi.render.renderer", fromlist=["main"]).main(o)),
     "synth": Command("HUMANISE-style synthetic dataset (configs/synth/default.yaml)",

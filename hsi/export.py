@@ -41,7 +41,7 @@ import numpy as np
 import trimesh
 from scipy.spatial.transform import Rotation
 
-from hsi.plugins import get, register
+from hsi.registry import REGISTRY, register
 from hsi.scoring import body_proxy as body
 from msq.axes import zup_to_yup
 from msq.io import save_bvh
@@ -426,7 +426,7 @@ def export(motion: Motion, scene: Any = None, out_dir: str | os.PathLike | None 
     _transform(transform)
     formats = [formats] if isinstance(formats, str) else formats
     formats = [f for f in dict.fromkeys(formats) if not (f == "json" and scores is None)]
-    writers = {f: get("exporter", f) for f in formats}
+    writers = {f: REGISTRY.get("exporter", f) for f in formats}
     out: dict[str, Path] = {}
     for fmt, writer in writers.items():
         suffix = SUFFIXES.get(fmt) or getattr(writer, "suffix", f".{fmt}")

@@ -1,254 +1,102 @@
-"""The plugin registry (DESIGN.md "Scene-aware plugins").
+"""Plugin lookup for every verb: `get(kind, name)`, `available(kind)`, `load_scene(source,
+loader)`. The registry itself is `hsi.registry`; this module makes sure the built-ins of a kind
+are registered (by importing the module that defines them) before it is asked, so `hsi score`
+does not import torch to find a scorer, and no built-in module imports this one back.
 
-Kinds: `scene_loader` (path -> Scene), `scorer` (motion + scene -> named figures), `sampler_hook`
-(reranks or resamples candidates using the scene), `planner` (scene + goal -> pelvis trajectory),
-`exporter` (motion + scene -> files). Built-ins register by name with `register`; hydra configs
-and the CLI pick them with `get(kind, name)`.
-
-Third-party packages register through the entry-point group `msq_hsi.plugins`; an entry point is
-named `<kind>.<name>` and loads a callable, e.g. in a plugin's pyproject.toml:
+Built-ins: scene_loader demo / scannet / npz / layout / mesh (`hsi.scene_loaders`) and "auto";
+scorer proxy / humanise (`hsi.scoring.scorer`); exporter npz / bvh / glb / json (`hsi.export`);
+planner astar (`hsi.planners`); generator control (`hsi.generators`); sampler_hook rerank /
+resample (`hsi.hooks`). Third-party plugins come through the entry-point group
+`msq_hsi.plugins` (`hsi.registry`); an entry point is named `<kind>.<name>`, e.g.
 
     [project.entry-points."msq_hsi.plugins"]
     "scene_loader.matterport" = "my_pkg.loaders:load_matterport"
 
-Entry points are listed once, on the first lookup, and each is imported only when it is first
-asked for (so a slow or broken third-party package costs nothing until used). A malformed or
-broken entry point gives one `PluginWarning` naming it and is dropped; the rest of the registry
-keeps working. Built-ins win over entry points of the same name (with a warning).
+Scene loading: `loader="auto"` asks every registered scene loader (third-party ones included)
+what it declares it reads (`hsi.plugin_types.SceneLoaderPlugin`) and lets the one dispatcher,
+`scenes.loaders.choose_loader`, pick the most specific; `loader=NAME` uses that loader.
 """
 
 from __future__ import annotations
 
-import importlib
-import importlib.metadata
-import threading
-import warnings
+import os
 from collections.abc import Callable
 from typing import Any
 
-ENTRY_POINT_GROUP = "msq_hsi.plugins"
-KINDS: tuple[str, ...] = ("scene_loader", "scorer", "sampler_hook", "planner", "exporter")
-
-# modules whose import registers built-ins of a kind; imported on the first lookup of that kind
-# (they import this module, so they cannot be imported at the top of it)
-_BUILTIN_MODULES: dict[str, tuple[str, ...]] = {
-    "scorer": ("hsi.scoring.scorer",),
-    "exporter": ("hsi.export",),
-}
+from hsi.registry import REGISTRY, PluginError
+from scenes.loaders import SceneLoader, choose_loader
 
 
-class PluginError(LookupError):
-    """An unknown kind or name, a duplicate registration, or a plugin that failed to load."""
-
-
-class PluginWarning(UserWarning):
-    """A third-party entry point that is malformed or fails to load (it is skipped)."""
-
-
-class Registry:
-    """Named callables per kind, plus lazily loaded entry points of `group`."""
-
-    def __init__(self, group: str = ENTRY_POINT_GROUP, kinds: tuple[str, ...] = KINDS,
-                 builtin_modules: dict[str, tuple[str, ...]] | None = None) -> None:
-        self.group = group
-        self.kinds = kinds
-        self.builtin_modules = dict(builtin_modules or {})
-        self._items: dict[str, dict[str, Callable[..., Any]]] = {k: {} for k in kinds}
-        self._pending: dict[str, dict[str, Any]] = {k: {} for k in kinds}  # entry points
-        self._broken: dict[str, dict[str, str]] = {k: {} for k in kinds}  # name -> reason
-        self._discovered = False
-        self._builtins_imported: set[str] = set()
-        self._lock = threading.RLock()
-
-    # -- registration -------------------------------------------------------------------------
-    def register(self, kind: str, name: str, obj: Callable[..., Any] | None = None, *,
-                 replace: bool = False) -> Any:
-        """Register `obj` as plugin `name` of `kind`; without `obj`, a decorator that does.
-        Registering a different object under a taken name needs `replace=True`."""
-        self._check_kind(kind)
-        if not name or "." in name:
-            raise PluginError(f"plugin name {name!r} must be non-empty and have no '.'")
-
-        def add(fn: Callable[..., Any]) -> Callable[..., Any]:
-            if not callable(fn):
-                raise PluginError(f"{kind} plugin {name!r} must be callable, got {type(fn)}")
-            with self._lock:
-                old = self._items[kind].get(name)
-                if old is not None and old is not fn and not replace:
-                    raise PluginError(f"{kind} plugin {name!r} is already registered "
-                                      f"({_describe(old)}); pass replace=True to override")
-                self._items[kind][name] = fn
-            return fn
-
-        return add if obj is None else add(obj)
-
-    # -- lookup -------------------------------------------------------------------------------
-    def available(self, kind: str) -> list[str]:
-        """Sorted names of `kind`: built-ins and not-yet-loaded entry points (broken ones are
-        left out once they have failed)."""
-        self._check_kind(kind)
-        self._prepare(kind)
-        with self._lock:
-            return sorted(set(self._items[kind]) | set(self._pending[kind]))
-
-    def get(self, kind: str, name: str) -> Callable[..., Any]:
-        """The callable registered as `name` of `kind` (an entry point is imported on first
-        use). Raises `PluginError` listing what is available when there is none."""
-        self._check_kind(kind)
-        self._prepare(kind)
-        with self._lock:
-            if name in self._items[kind]:
-                return self._items[kind][name]
-            ep = self._pending[kind].pop(name, None)
-            if ep is not None:
-                fn = self._load(kind, name, ep)
-                if fn is not None:
-                    self._items[kind][name] = fn
-                    return fn
-            why = self._broken[kind].get(name)
-        if why is not None:
-            raise PluginError(f"{kind} plugin {name!r} failed to load: {why}")
-        raise PluginError(f"unknown {kind} plugin {name!r}; available: "
-                          f"{', '.join(self.available(kind)) or '(none)'}")
-
-    # -- internals ----------------------------------------------------------------------------
-    def _check_kind(self, kind: str) -> None:
-        if kind not in self.kinds:
-            raise PluginError(f"unknown plugin kind {kind!r}; kinds: {', '.join(self.kinds)}")
-
-    def _prepare(self, kind: str) -> None:
-        self._discover()
-        if kind not in self._builtins_imported:
-            self._builtins_imported.add(kind)
-            for module in self.builtin_modules.get(kind, ()):
-                try:
-                    importlib.import_module(module)
-                except ModuleNotFoundError as exc:
-                    if exc.name != module:  # the module exists but one of its imports is missing
-                        warnings.warn(f"built-in {kind} plugins in {module} unavailable: {exc}",
-                                      PluginWarning, stacklevel=3)
-
-    def _discover(self) -> None:
-        """List the group's entry points once (nothing is imported here)."""
-        with self._lock:
-            if self._discovered:
-                return
-            self._discovered = True
-            try:
-                eps = importlib.metadata.entry_points(group=self.group)
-            except Exception as exc:  # a corrupt installed distribution must not break lookups
-                warnings.warn(f"could not list entry points of {self.group!r}: {exc}",
-                              PluginWarning, stacklevel=4)
-                return
-            for ep in eps:
-                label = f"entry point {ep.name!r} ({getattr(ep, 'value', '?')})"
-                kind, dot, name = ep.name.partition(".")
-                if not dot or not name or "." in name:
-                    warnings.warn(f"{label} in {self.group!r} skipped: its name must be "
-                                  f"'<kind>.<name>'", PluginWarning, stacklevel=4)
-                elif kind not in self.kinds:
-                    warnings.warn(f"{label} in {self.group!r} skipped: unknown kind {kind!r} "
-                                  f"(kinds: {', '.join(self.kinds)})", PluginWarning, stacklevel=4)
-                elif name in self._pending[kind]:
-                    warnings.warn(f"{label} skipped: {kind} {name!r} is declared twice",
-                                  PluginWarning, stacklevel=4)
-                else:
-                    self._pending[kind][name] = ep
-            for kind in self.kinds:  # built-ins registered so far take precedence
-                for name in set(self._pending[kind]) & set(self._items[kind]):
-                    ep = self._pending[kind].pop(name)
-                    warnings.warn(f"entry point {ep.name!r} ignored: {kind} {name!r} is a "
-                                  f"built-in", PluginWarning, stacklevel=4)
-
-    def _load(self, kind: str, name: str, ep: Any) -> Callable[..., Any] | None:
-        try:
-            fn = ep.load()
-        except Exception as exc:  # any import-time failure of a third-party package
-            why = f"{type(exc).__name__}: {exc}"
-        else:
-            if callable(fn):
-                return fn
-            why = f"it loads a {type(fn).__name__}, not a callable"
-        self._broken[kind][name] = why
-        warnings.warn(f"entry point {ep.name!r} ({getattr(ep, 'value', '?')}) of "
-                      f"{self.group!r} skipped: {why}", PluginWarning, stacklevel=4)
-        return None
-
-
-def _describe(obj: Any) -> str:
-    return f"{getattr(obj, '__module__', '?')}.{getattr(obj, '__qualname__', repr(obj))}"
-
-
-REGISTRY = Registry(builtin_modules=_BUILTIN_MODULES)
-
-
-def register(kind: str, name: str, obj: Callable[..., Any] | None = None, *,
-             replace: bool = False) -> Any:
-    """`@register("scorer", "humanise")` decorator (or `register(kind, name, fn)`) on the
-    default registry."""
-    return REGISTRY.register(kind, name, obj, replace=replace)
+def _builtins(kind: str) -> None:
+    """Import the module that registers the built-ins of `kind` (once; imports are cached)."""
+    if kind == "scene_loader":
+        import hsi.scene_loaders  # noqa: F401
+    elif kind == "scorer":
+        import hsi.scoring.scorer  # noqa: F401
+    elif kind == "exporter":
+        import hsi.export  # noqa: F401
+    elif kind == "planner":
+        import hsi.planners  # noqa: F401
+    elif kind == "generator":
+        import hsi.generators  # noqa: F401
+    elif kind == "sampler_hook":
+        import hsi.hooks  # noqa: F401
 
 
 def get(kind: str, name: str) -> Callable[..., Any]:
-    """The plugin `name` of `kind` from the default registry (see `Registry.get`)."""
-    return REGISTRY.get(kind, name)
+    """The plugin `name` of `kind`; `PluginError` lists the available ones when there is none
+    (and names the error of a third-party plugin that failed to load)."""
+    _builtins(kind)
+    if kind == "scene_loader" and name == "auto":
+        return _load_auto
+    try:
+        return REGISTRY.get(kind, name)
+    except PluginError as err:
+        if kind == "scene_loader" and "unknown" in str(err):
+            raise PluginError(f"unknown scene_loader plugin {name!r}; available: "
+                              f"{', '.join(available(kind))}") from None
+        raise
 
 
 def available(kind: str) -> list[str]:
-    """Sorted plugin names of `kind` in the default registry."""
-    return REGISTRY.available(kind)
+    """Sorted names of the plugins of `kind` (built-ins and entry points; "auto" for scene
+    loaders)."""
+    _builtins(kind)
+    names = REGISTRY.available(kind)
+    return sorted([*names, "auto"]) if kind == "scene_loader" else names
 
 
-# -- built-in scene loaders -------------------------------------------------------------------
-# `scenes` must not import `hsi`, so the wrappers live here and import lazily.
-@register("scene_loader", "auto")
-def _load_auto(path_or_name: str, **options: Any) -> Any:
-    """Any supported scene source, dispatched on its form (`scenes.loaders.load_scene`)."""
-    from scenes.loaders import load_scene
-
-    return load_scene(path_or_name, **options)
+def _load_auto(source: str, **options: Any) -> Any:
+    """Any source a registered scene loader declares (the most specific match)."""
+    return choose_loader(source, scene_loader_table()).load(str(source), **options)
 
 
-@register("scene_loader", "scannet")
-def _load_scannet(path: str, **options: Any) -> Any:
-    """A ScanNet scene folder or its `<scene>_vh_clean_2.ply` (`scenes.scannet.load_scannet`)."""
-    from scenes.scannet import load_scannet
+def scene_loader_table() -> list[SceneLoader]:
+    """Every registered scene loader that declares what it reads, built-ins first (a tie in
+    `choose_loader` goes to the earlier one)."""
+    _builtins("scene_loader")
+    from hsi.scene_loaders import BUILTIN_NAMES
 
-    return load_scannet(path, **options)
-
-
-@register("scene_loader", "mesh")
-def _load_mesh(path: str, **options: Any) -> Any:
-    """A PLY / OBJ / GLB / glTF mesh file (`scenes.loaders.load_mesh`)."""
-    from scenes.mesh_io import load_mesh
-
-    return load_mesh(path, **options)
-
-
-@register("scene_loader", "npz")
-def _load_npz(path: str, **options: Any) -> Any:
-    """A `.scene.npz` written by `Scene.save`."""
-    from scenes.scene import Scene
-
-    return Scene.load(path, **options)
+    loaded = REGISTRY.load_all("scene_loader")
+    names = [n for n in BUILTIN_NAMES if n in loaded] + sorted(set(loaded) - set(BUILTIN_NAMES))
+    table = []
+    for name in names:
+        fn = loaded[name]
+        prefixes = tuple(getattr(fn, "prefixes", ()) or ())
+        suffixes = tuple(getattr(fn, "suffixes", ()) or ())
+        folders = getattr(fn, "folders", None)
+        if prefixes or suffixes or folders is not None:
+            table.append(SceneLoader(name, fn, prefixes=prefixes, suffixes=suffixes,
+                                     folders=folders,
+                                     folder_form=getattr(fn, "folder_form", "<folder>")))
+    return table
 
 
-@register("scene_loader", "layout")
-def _load_layout(path: str, **options: Any) -> Any:
-    """A layout JSON: room shell plus placed objects (`scenes.layout.load_layout`)."""
-    from scenes.layout import load_layout
-
-    return load_layout(path, **options)
-
-
-@register("scene_loader", "demo")
-def _load_demo(name: str, **options: Any) -> Any:
-    """A built-in procedural room, e.g. "demo:living_room" (`scenes.procedural.demo_scene`)."""
-    from scenes.demo import demo_scene
-
-    return demo_scene(name if name.startswith("demo:") else f"demo:{name}", **options)
-
-
-def load_scene(path_or_name: str, loader: str = "auto", **options: Any) -> Any:
-    """Load a scene with the `scene_loader` plugin `loader` ("auto" dispatches on the path)."""
-    return get("scene_loader", loader)(path_or_name, **options)
+def load_scene(source: str | os.PathLike, loader: str = "auto", **options: Any) -> Any:
+    """A scene from `source` through the `scene_loader` plugin `loader` ("auto": the most
+    specific declared match among all registered loaders). Options go to the loader."""
+    try:
+        fn = get("scene_loader", loader or "auto")
+    except PluginError as err:
+        raise PluginError(f"loader={loader!r}: {err}") from None
+    return fn(str(source), **options)

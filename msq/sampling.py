@@ -11,6 +11,13 @@ gamma(1) = 0, so after the K-th iteration nothing is masked. Fixed tokens are ne
 never re-predicted and copied into the output unchanged: that one mechanism serves composition,
 trajectory control, inpainting and editing. The count n is per sample and counts only real
 (non-padding), non-fixed positions, over all scales together (as in training).
+
+The redraw seat (`redraw=`): after the K iterations the finished ids go to a caller's
+`RedrawHook`, which may name tokens to draw again (per scale, a bool mask); those are masked and
+K more iterations run with every other token held fixed, up to `redraw_rounds` times or until
+the hook names none. The hook knows nothing of this module's internals and this module nothing
+of what the hook checks (hsi's `resample` hook decodes the ids and flags the frames where the
+body collides with the scene; msq itself stays scene-agnostic).
 """
 
 from __future__ import annotations
@@ -19,12 +26,21 @@ import contextlib
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass
+from typing import Protocol
 
 import torch
 from torch import Tensor
 
 from msq.masking import PAD, cosine_schedule
 from msq.transformer import Condition, MaskedTransformer
+
+
+class RedrawHook(Protocol):
+    """Called with the finished ids (per scale `(B, n_s_max)`, -1 padded) and the round (0 after
+    the first K iterations); returns per scale `(B, n_s_max)` bool masks of tokens to draw again,
+    or None to accept the ids as they are."""
+
+    def __call__(self, ids: list[Tensor], round: int) -> list[Tensor] | None: ...
 
 
 def counts_tensor(lengths: Tensor | Sequence[int] | Sequence[Sequence[int]], num_scales: int,
@@ -112,7 +128,8 @@ def sample(model: MaskedTransformer, cond: Condition | None,
            temperature: float = 1.0, top_k: int | None = None, cfg_scale: float = 1.0,
            seed: int | None = 0, fixed_ids: Sequence[Tensor] | None = None,
            fixed_mask: Sequence[Tensor] | None = None, speedups: Speedups | None = None,
-           precision: str = "fp32") -> list[Tensor]:
+           precision: str = "fp32", redraw: RedrawHook | None = None,
+           redraw_rounds: int = 1) -> list[Tensor]:
     """Generate ids per scale: list of (B, n_s_max) LongTensor, -1 beyond each sample's counts.
 
     cond: the condition (None = unconditional); lengths: token counts per scale, flat (S,) or
@@ -122,7 +139,11 @@ def sample(model: MaskedTransformer, cond: Condition | None,
     change (fixed positions beyond a sample's counts are ignored). speedups: see `Speedups`
     (None = all on); they change the speed only, never the ids. precision: "fp32" or "bf16"
     (bfloat16 autocast of the transformer; faster where the hardware has bf16 units, not exact).
+    redraw / redraw_rounds: the redraw seat of the module docstring (fixed tokens are never
+    redrawn, whatever the hook asks).
     """
+    if redraw_rounds < 0:
+        raise ValueError(f"redraw_rounds must be >= 0, got {redraw_rounds}")
     sp = speedups or Speedups()
     ctx = torch.inference_mode() if sp.inference_mode else contextlib.nullcontext()
     cast = precision_context(precision, next(model.parameters()).device)
@@ -131,7 +152,7 @@ def sample(model: MaskedTransformer, cond: Condition | None,
     try:
         with ctx, cast:
             return _sample(model, cond, lengths, steps, temperature, top_k, cfg_scale, seed,
-                           fixed_ids, fixed_mask, sp)
+                           fixed_ids, fixed_mask, sp, redraw, redraw_rounds)
     finally:
         model.train(was_training)
 
@@ -140,7 +161,8 @@ def _sample(model: MaskedTransformer, cond: Condition | None,
             lengths: Tensor | Sequence[int] | Sequence[Sequence[int]], steps: int,
             temperature: float, top_k: int | None, cfg_scale: float, seed: int | None,
             fixed_ids: Sequence[Tensor] | None, fixed_mask: Sequence[Tensor] | None,
-            sp: Speedups) -> list[Tensor]:
+            sp: Speedups, redraw: RedrawHook | None = None, redraw_rounds: int = 1
+            ) -> list[Tensor]:
     if steps < 1:
         raise ValueError(f"steps must be >= 1, got {steps}")
     dev = next(model.parameters()).device
@@ -173,30 +195,47 @@ def _sample(model: MaskedTransformer, cond: Condition | None,
 
     flat_real = torch.cat(real, 1)
     flat_fixed = torch.cat(fixed, 1)
-    free = flat_real & ~flat_fixed                                           # (B, N)
-    n_free = free.sum(1)                                                     # (B,)
-    masked = free.clone()
     mask_id = torch.cat([torch.full((w,), m, device=dev) for w, m in
                          zip(widths, model.mask_ids, strict=True)])
-    for k in range(1, steps + 1):
-        if not bool(masked.any()):  # everything fixed or decided: nothing left to predict
+
+    def decode(ids: list[Tensor], masked: Tensor) -> list[Tensor]:
+        """K iterations from `ids` with `masked` (B, N) the positions still to draw."""
+        n_free = masked.sum(1)                                                 # (B,)
+        for k in range(1, steps + 1):
+            if not bool(masked.any()):  # everything fixed or decided: nothing left to predict
+                break
+            enc = encoded or _ConditionTokens(model, cond, batch, guided, sp)
+            logits = enc.logits(ids, counts, cfg_scale)
+            confs, preds = [], []
+            for lg, rows in zip(logits, masked.split(widths, 1), strict=True):
+                preds.append(pred := _predict(lg, rows if sp.masked_rows_only else None, top_k,
+                                              temperature, gen))
+                confs.append(_confidence(lg, pred, rows if sp.masked_rows_only else None))
+            pred = torch.cat(preds, 1)
+            conf = torch.cat(confs, 1).masked_fill(~masked, math.inf)         # only masked compete
+            flat_ids = torch.where(masked, pred, torch.cat(ids, 1))
+            n_mask = torch.ceil(cosine_schedule(k / steps) * n_free.double()).long()
+            ranks = conf.argsort(dim=1, stable=True).argsort(dim=1)
+            masked = (ranks < n_mask[:, None]) & masked
+            flat_ids = torch.where(masked, mask_id.expand_as(flat_ids), flat_ids)
+            ids = list(flat_ids.split(widths, 1))
+        return [torch.where(r, t, torch.full_like(t, PAD)) for t, r in zip(ids, real, strict=True)]
+
+    ids = decode(ids, flat_real & ~flat_fixed)
+    for round_ in range(redraw_rounds if redraw is not None else 0):
+        asked = redraw([t.clone() for t in ids], round_)
+        if asked is None:
             break
-        enc = encoded or _ConditionTokens(model, cond, batch, guided, sp)
-        logits = enc.logits(ids, counts, cfg_scale)
-        confs, preds = [], []
-        for lg, rows in zip(logits, masked.split(widths, 1), strict=True):
-            preds.append(pred := _predict(lg, rows if sp.masked_rows_only else None, top_k,
-                                          temperature, gen))
-            confs.append(_confidence(lg, pred, rows if sp.masked_rows_only else None))
-        pred = torch.cat(preds, 1)
-        conf = torch.cat(confs, 1).masked_fill(~masked, math.inf)             # only masked compete
-        flat_ids = torch.where(masked, pred, torch.cat(ids, 1))
-        n_mask = torch.ceil(cosine_schedule(k / steps) * n_free.double()).long()
-        ranks = conf.argsort(dim=1, stable=True).argsort(dim=1)
-        masked = (ranks < n_mask[:, None]) & masked
-        flat_ids = torch.where(masked, mask_id.expand_as(flat_ids), flat_ids)
-        ids = list(flat_ids.split(widths, 1))
-    return [torch.where(r, t, torch.full_like(t, PAD)) for t, r in zip(ids, real, strict=True)]
+        if len(asked) != model.num_scales:
+            raise ValueError(f"redraw hook returned {len(asked)} masks for "
+                             f"{model.num_scales} scales")
+        again = torch.cat([a.to(dev).bool()[:, :w] for a, w in zip(asked, widths, strict=True)],
+                          1) & flat_real & ~flat_fixed
+        if not bool(again.any()):
+            break
+        flat = torch.where(again, mask_id.expand(batch, -1), torch.cat(ids, 1))
+        ids = decode(list(flat.split(widths, 1)), again)
+    return ids
 
 
 def _predict(lg: Tensor, rows: Tensor | None, top_k: int | None, temperature: float,

@@ -66,15 +66,18 @@ import torch
 from torch import Tensor, nn
 from torch.nn import functional as F
 
+from msq.checkpoint import CONFIG_NAME, build, load_weights, save_pretrained
 from msq.fsq import FSQ
 from msq.representation import get_representation
 from msq.scales import ScalePreset, get_scale_preset
 from msq.tokenizer_config import (  # noqa: F401 (DEFAULT_FPS, RECON_LOSSES: importable here)
     DEFAULT_FPS,
     RECON_LOSSES,
+    TOKENIZER_FORMAT,
     TokenizerConfig,
     TokenizerError,
     TokenizerOutput,
+    read_tokenizer_config,
     tokenizer_config,
 )
 from msq.tokenizer_modules import (
@@ -411,29 +414,26 @@ class MSQTokenizer(nn.Module):
                 f"{int(lengths[b])} frames")
         return tens, lengths, batched
 
-    # ---- checkpoints --------------------------------------------------------------------------
+    # ---- checkpoints ----------------------------------------------------------------------------
 
     def save_pretrained(self, directory: str | os.PathLike) -> Path:
-        """Write `config.json` and `model.safetensors` into `directory`, each atomically."""
-        from msq.tokenizer_io import save_tokenizer
-
-        return save_tokenizer(self, directory)
+        """Write `model.safetensors`, then `config.json` (config, preset, width) into
+        `directory`, each atomically (msq.checkpoint)."""
+        payload = {"config": asdict(self.config), "scale_preset": self.preset.to_dict(),
+                   "feature_dim": self.dim, "num_parameters": self.num_parameters()}
+        return save_pretrained(directory, TOKENIZER_FORMAT, payload, {"model": self})
 
     @classmethod
     def from_pretrained(cls, directory: str | os.PathLike,
                         map_location: str | torch.device = "cpu") -> MSQTokenizer:
         """Load a folder written by `save_pretrained`, in eval mode; CheckpointError (or
-        FileNotFoundError) names the file and what was expected."""
-        from msq.tokenizer_io import load_tokenizer
-
-        return load_tokenizer(directory, map_location=map_location)
-
-
-# checkpoint files live in msq.tokenizer_io; these names stay importable from here
-def __getattr__(name: str) -> Any:
-    if name in {"CONFIG_NAME", "WEIGHTS_NAME", "FORMAT", "CheckpointError", "save_tokenizer",
-                "load_tokenizer"}:
-        import msq.tokenizer_io
-
-        return getattr(msq.tokenizer_io, name)
-    raise AttributeError(f"module 'msq.tokenizer' has no attribute {name!r}")
+        MissingCheckpointFile, a FileNotFoundError) names the file and what was expected."""
+        config, preset = read_tokenizer_config(directory)
+        cfg_path = Path(directory) / CONFIG_NAME
+        model = build(cfg_path, cls, config, preset=preset)
+        c = model.config
+        load_weights(directory, "model", model, TOKENIZER_FORMAT, "the tokenizer's weights",
+                     describe=f"(representation={c.representation}, scales={c.scales}, "
+                              f"width={c.width}, depth={c.depth}, latent_dim={c.latent_dim})")
+        model.source = str(cfg_path)
+        return model.to(map_location).eval()

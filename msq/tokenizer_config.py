@@ -1,14 +1,28 @@
-"""The tokenizer's configuration (hydra group `tokenizer`, stored in a checkpoint's config.json),
-its output record and its error type; the model is in msq.tokenizer."""
+"""The tokenizer's configuration (hydra group `tokenizer`, stored in a checkpoint's config.json)
+and how a checkpoint's config.json is read back, its output record and its error type; the
+model is in msq.tokenizer (which imports this module, never the other way round).
+
+A tokenizer folder (`TOKENIZER_FORMAT`, files by msq.checkpoint): `config.json` holds the
+resolved TokenizerConfig and the whole scale preset, `model.safetensors` the float32 weights.
+"""
 
 from __future__ import annotations
 
+import os
 from collections.abc import Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, fields
+from pathlib import Path
 
 from torch import Tensor
 
+from msq.checkpoint import CheckpointError, FolderFormat, read_config, read_section
 from msq.fsq import DEFAULT_LEVELS, check_levels
+from msq.representation import available_representations
+from msq.scales import ScaleConfigError, ScalePreset, get_scale_preset
+
+TOKENIZER_FORMAT = FolderFormat(
+    "msq-tokenizer", "tokenizer checkpoint",
+    "a tokenizer folder holds config.json and model.safetensors")
 
 DEFAULT_FPS = {"h3d263": 20.0, "joints66": 30.0}
 RECON_LOSSES = ("l1", "smooth_l1")
@@ -78,3 +92,28 @@ def tokenizer_config(overrides: Sequence[str] = ()) -> TokenizerConfig:
         tokenizer: TokenizerConfig = field(default_factory=TokenizerConfig)
 
     return compose("tokenizer/default", overrides, _Group).tokenizer
+
+
+def read_tokenizer_config(directory: str | os.PathLike) -> tuple[TokenizerConfig, ScalePreset]:
+    """The TokenizerConfig and scale preset of a tokenizer folder's config.json, checked: known
+    config keys, a preset (stored, or else resolved by name) whose name is the config's
+    `scales`, a known representation. CheckpointError names the file and what was expected."""
+    payload = read_config(directory, TOKENIZER_FORMAT,
+                          known_keys={"config", "scale_preset", "feature_dim", "num_parameters"})
+    path = Path(directory) / "config.json"
+    config = TokenizerConfig(**read_section(payload, "config",
+                                            [f.name for f in fields(TokenizerConfig)], path))
+    try:
+        if "scale_preset" in payload:
+            preset = ScalePreset.from_dict(payload["scale_preset"])
+        else:
+            preset = get_scale_preset(str(config.scales))
+    except ScaleConfigError as err:
+        raise CheckpointError(f"{path}: {err}") from None
+    if str(config.scales) != preset.name:
+        raise CheckpointError(f"{path}: config says scales={config.scales!r} but its "
+                              f"scale_preset is named {preset.name!r}; expected the same name")
+    if config.representation not in available_representations():
+        raise CheckpointError(f"{path}: unknown representation {config.representation!r}; "
+                              f"expected one of {available_representations()}")
+    return config, preset

@@ -10,7 +10,8 @@ instance per object in order (instance id = 2 + object index).
        {"label": "sofa", "generator": "sofa", "params": {"width": 2.0}, "position": [0, -1.5],
         "yaw": 0, "scale": 1.0},
        {"label": "stool", "model": "polyhaven:painted_wooden_stool", "position": [1.5, 0.5]},
-       {"label": "lamp", "file": "models/lamp.glb", "up": "y", "position": [2, 1.6], "yaw": 90}]}
+       {"label": "lamp", "file": "models/lamp.glb", "up": "y", "position": [2, 1.6], "yaw": 90},
+       {"label": "couch", "file": "models/couch.obj", "units": "cm", "position": [0, 1.5]}]}
 
 Room frame: the interior floor is [-width/2, width/2] x [-depth/2, depth/2] at z = 0, walls stand
 outside it. Walls: "south" (-y), "north" (+y), "west" (-x), "east" (+x); a door's `offset` is
@@ -18,8 +19,15 @@ its centre along the wall from the wall's middle (along +x on south/north, +y on
 Objects: `position` [x, y] (or [x, y, z]) of the footprint centre, `yaw` degrees counter-clockwise
 (0: front faces +y), `scale` a number or [sx, sy, sz]; exactly one of "generator" (a
 `scenes.furniture` kind, with "params"), "model" (a `scenes.models` name) or "file" (a mesh path,
-relative to the JSON file's folder, "up": "z" or "y"); optional "nyu40" overrides the label's
-class.
+relative to the JSON file's folder); optional "nyu40" overrides the label's class.
+
+A "file" object may say its "units" ("auto" (default), "m", "cm", "mm", "in" or metres per file
+unit) and "up" ("auto" (default), "y", "z"); `scenes.mesh_frame` decides what "auto" means (the
+size once scaled must be a piece of furniture's, so an old layout that wrote "scale": 0.01 for a
+centimetre model still reads it in centimetres once) and reports it once per file with a
+`FrameGuessWarning`. Its sit / lie supports are estimated on the placed size, in metres, with a
+bounded ray grid (`scenes.models.estimate_supports`); the label names the kind ("couch",
+"Settee_02" -> sofa), else the file's name does.
 """
 
 from __future__ import annotations
@@ -35,13 +43,15 @@ import numpy as np
 import trimesh
 
 from msq_hsi.atomic import write_atomic
-from scenes import furniture, models
-from scenes.labels import nyu40_id
+from scenes import furniture, models, room_shell
+from scenes.labels import NYU40_ID, label_class, nyu40_id
+from scenes.mesh_frame import check_options
 from scenes.mesh_io import GREY, vertex_colours
+from scenes.room_shell import FLOOR_COLOR
 from scenes.scene import Instance, OrientedBox, Scene, SceneError
 
 WALLS = ("south", "north", "west", "east")
-WALL_COLOR, FLOOR_COLOR = (226, 222, 214), (176, 142, 104)
+WALL_COLOR = (226, 222, 214)
 
 
 class LayoutError(SceneError):
@@ -87,8 +97,9 @@ class PlacedObject:
     params: dict[str, Any] | None = None
     model: str | None = None
     file: str | None = None
-    up: str = "z"
+    up: str = "auto"
     nyu40: int | None = None
+    units: str | float = "auto"
 
     @property
     def source(self) -> str:
@@ -120,8 +131,9 @@ class Layout:
             rec["position"] = list(o.position)
             if not isinstance(o.scale, int | float):
                 rec["scale"] = list(o.scale)
-            if rec.get("up") == "z":
-                del rec["up"]
+            for key in ("up", "units"):
+                if rec.get(key) == "auto":
+                    del rec[key]
             objects.append(rec)
         return {"name": self.name, "room": room, "objects": objects, "meta": self.meta}
 
@@ -189,7 +201,7 @@ def _parse_room(d: Any) -> Room:
 def _parse_object(d: Any, i: int) -> PlacedObject:
     w = f"objects[{i}]"
     d = _keys(d, w, {"label", "position"}, {"yaw", "scale", "generator", "params", "model",
-                                            "file", "up", "nyu40"})
+                                            "file", "up", "units", "nyu40"})
     if not isinstance(d["label"], str) or not d["label"].strip():
         raise LayoutError(f"layout {w}.label: expected a non-empty string, got {d['label']!r}")
     pos = d["position"]
@@ -208,8 +220,8 @@ def _parse_object(d: Any, i: int) -> PlacedObject:
         scale = _num(scale, f"{w}.scale", True)
     obj = PlacedObject(d["label"], tuple(_num(v, f"{w}.position[{k}]") for k, v in enumerate(pos)),
                        _num(d.get("yaw", 0.0), f"{w}.yaw"), scale, d.get("generator"),
-                       d.get("params"), d.get("model"), d.get("file"), d.get("up", "z"),
-                       d.get("nyu40"))
+                       d.get("params"), d.get("model"), d.get("file"), d.get("up", "auto"),
+                       d.get("nyu40"), d.get("units", "auto"))
     for key in ("generator", "model", "file"):
         if d.get(key) is not None and not isinstance(d[key], str):
             raise LayoutError(f"layout {w}.{key}: expected a string, got {d[key]!r}")
@@ -220,8 +232,12 @@ def _parse_object(d: Any, i: int) -> PlacedObject:
             furniture.resolve_params(str(obj.generator), obj.params)
         except (KeyError, TypeError, ValueError) as err:
             raise LayoutError(f"layout {w}.generator/params: {err}") from err
-    if obj.up not in ("y", "z"):
-        raise LayoutError(f"layout {w}.up: expected 'y' or 'z', got {obj.up!r}")
+    try:
+        check_options(obj.units, obj.up, f"layout {w}.")
+    except ValueError as err:
+        raise LayoutError(str(err)) from err
+    if obj.file is None and (d.get("units") is not None or d.get("up") not in (None, "z", "auto")):
+        raise LayoutError(f"layout {w}: 'units' and 'up' apply to a 'file' object only")
     if obj.nyu40 is not None and (not isinstance(obj.nyu40, int) or not 0 <= obj.nyu40 <= 40):
         raise LayoutError(f"layout {w}.nyu40: expected an integer 0..40, got {obj.nyu40!r}")
     return obj
@@ -251,22 +267,31 @@ def yaw_matrix(deg: float) -> np.ndarray:
 
 
 def object_mesh(obj: PlacedObject, base_dir: str | os.PathLike | None = None) -> trimesh.Trimesh:
-    """The object's mesh in its own frame (before scale, yaw and position); metadata["supports"]
-    holds its sit/lie surfaces (dicts of `Support.to_dict()`)."""
+    """The object's mesh in its own frame (metres, before scale, yaw and position);
+    metadata["supports"] holds its sit/lie surfaces (dicts of `Support.to_dict()`), estimated
+    at the placed size for real models and files; a file's metadata["frame"] the units and up
+    axis it was read with."""
     if obj.generator:
         mesh = furniture.make_furniture(obj.generator, obj.params)
-        supports = mesh.metadata["furniture"]["supports"]
-    elif obj.model:
+        mesh.metadata["supports"] = mesh.metadata["furniture"]["supports"]
+        return mesh  # the primitives' supports scale with the mesh exactly
+    if obj.model:
         mesh = models.load_model(obj.model)
+        label = mesh.metadata["model"]["label"]
         supports = mesh.metadata["model"]["supports"]
+        if np.allclose(obj.scale3, 1.0):  # already estimated at this size when loaded
+            mesh.metadata["supports"] = supports
+            return mesh
     else:
         path = Path(obj.file)  # type: ignore[arg-type]
         if not path.is_absolute() and base_dir is not None:
             path = Path(base_dir) / path
-        mesh = models.load_mesh_file(path, up=obj.up)
-        supports = models.estimate_supports(mesh, obj.label.lower())
-        supports = [s.to_dict() for s in supports]
-    mesh.metadata["supports"] = supports
+        mesh = models.load_mesh_file(path, up=obj.up, units=obj.units, label=obj.label,
+                                     scale=obj.scale3)
+        label = obj.label if label_class(obj.label) else path.stem
+        mesh.metadata["file"] = {"label": label, "nyu40": nyu40_id(label)}
+    found = models.estimate_supports(mesh, label, scale=obj.scale3)
+    mesh.metadata["supports"] = [s.to_dict() for s in found]
     return mesh
 
 
@@ -299,59 +324,14 @@ def place_support(obj: PlacedObject, s: dict[str, Any]) -> dict[str, Any]:
 
 
 # -- building a Scene -----------------------------------------------------------------------------
-def _box(lo: tuple[float, ...], hi: tuple[float, ...]) -> trimesh.Trimesh:
-    m = trimesh.creation.box(extents=np.subtract(hi, lo))
-    m.apply_translation(np.add(lo, hi) / 2)
-    return m
-
-
-def _walls(room: Room) -> list[trimesh.Trimesh]:
-    """Wall boxes outside the interior; a door splits its wall and leaves a lintel above."""
-    w, d, t, h = room.width / 2, room.depth / 2, room.wall_thickness, room.height
-    spans = {"south": ((-w - t, w + t), (-d - t, -d)), "north": ((-w - t, w + t), (d, d + t)),
-             "west": ((-w - t, -w), (-d, d)), "east": ((w, w + t), (-d, d))}
-    out = []
-    for name, (xs, ys) in spans.items():
-        door = room.door if room.door and room.door.wall == name else None
-        if door is None:
-            out.append(_box((xs[0], ys[0], 0.0), (xs[1], ys[1], h)))
-            continue
-        along = 0 if name in ("south", "north") else 1
-        lo_hi = [xs, ys]
-        a, b = lo_hi[along]
-        gap = (door.offset - door.width / 2, door.offset + door.width / 2)
-        for seg, z0 in (((a, gap[0]), 0.0), ((gap[1], b), 0.0), (gap, min(door.height, h))):
-            if seg[1] - seg[0] > 1e-6 and h - z0 > 1e-6:
-                span = list(lo_hi)
-                span[along] = seg
-                out.append(_box((span[0][0], span[1][0], z0), (span[0][1], span[1][1], h)))
-    return out
-
-
-def _floor(room: Room) -> trimesh.Trimesh:
-    """A grid of about 0.5 m cells at z = 0 under the room and its walls, facing up."""
-    t = room.wall_thickness
-    size = np.array([room.width + 2 * t, room.depth + 2 * t])
-    n = np.maximum(np.ceil(size / 0.5).astype(int), 1)
-    xs, ys = (np.linspace(-s / 2, s / 2, k + 1) for s, k in zip(size, n, strict=True))
-    gx, gy = np.meshgrid(xs, ys)
-    verts = np.c_[gx.ravel(), gy.ravel(), np.zeros(gx.size)]
-    r, c = np.meshgrid(np.arange(n[1]), np.arange(n[0]), indexing="ij")
-    v0 = (r * (n[0] + 1) + c).ravel()
-    faces = np.vstack([np.c_[v0, v0 + 1, v0 + n[0] + 2], np.c_[v0, v0 + n[0] + 2, v0 + n[0] + 1]])
-    shade = np.where(np.arange(len(verts)) // (n[0] + 1) % 2 == 0, 1.0, 0.93)  # plank rows
-    colors = np.c_[np.outer(shade, FLOOR_COLOR).round(), np.full(len(verts), 255)]
-    return trimesh.Trimesh(verts, faces, vertex_colors=colors.astype(np.uint8), process=False)
-
-
 def build_scene(layout: Layout, base_dir: str | os.PathLike | None = None) -> Scene:
     """The layout as a `Scene`. `meta["objects"][str(instance_id)]` holds per object: index,
     label, nyu40, source, kind, position, yaw (deg), scale, `front` (2,) unit (the object's
     +y in the scene), `footprint` {centre, extents, yaw_rad}
     and `supports` (scene-frame, see `place_support`); `meta["layout"]` the layout itself.
     Vertices are rounded to 1 um so that equal layouts give equal bytes on every machine."""
-    walls = trimesh.util.concatenate(_walls(layout.room))
-    pieces = [("floor", nyu40_id("floor"), _floor(layout.room), FLOOR_COLOR),
+    walls = trimesh.util.concatenate(room_shell.walls(layout.room))
+    pieces = [("floor", nyu40_id("floor"), room_shell.floor(layout.room), FLOOR_COLOR),
               ("wall", nyu40_id("wall"), walls, WALL_COLOR)]
     objects: dict[str, Any] = {}
     for i, obj in enumerate(layout.objects):
@@ -362,6 +342,8 @@ def build_scene(layout: Layout, base_dir: str | os.PathLike | None = None) -> Sc
         except FileNotFoundError as err:
             raise type(err)(f"layout objects[{i}] ({obj.label}): {err}") from err
         nyu = obj.nyu40 if obj.nyu40 is not None else nyu40_id(obj.label)
+        if nyu == NYU40_ID["otherfurniture"] and obj.nyu40 is None:  # "seat 1": the file's name
+            nyu = local.metadata.get("file", {}).get("nyu40", nyu)
         box = footprint_box(obj, np.asarray(local.bounds))
         kind = obj.generator or local.metadata.get("model", {}).get("label", "file")
         objects[str(2 + i)] = {
@@ -371,6 +353,8 @@ def build_scene(layout: Layout, base_dir: str | os.PathLike | None = None) -> Sc
             "footprint": {"centre": box.centre[:2].round(6).tolist(),
                           "extents": box.extents[:2].round(6).tolist(), "yaw_rad": box.yaw},
             "supports": [place_support(obj, s) for s in local.metadata["supports"]]}
+        if "frame" in local.metadata:
+            objects[str(2 + i)]["frame"] = local.metadata["frame"]
         placed = trimesh.Trimesh(place_points(obj, local.vertices), local.faces,
                                  vertex_colors=vertex_colours(local), process=False)
         pieces.append((obj.label, nyu, placed, GREY))

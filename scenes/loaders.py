@@ -62,7 +62,8 @@ class SceneLoader:
 def _demo(name: str, **options: Any) -> Scene:
     from scenes.demo import demo_scene
 
-    return call_loader(demo_scene, name, options)
+    name = str(name)
+    return call_loader(demo_scene, name if name.startswith("demo:") else f"demo:{name}", options)
 
 
 def _npz(path: str | os.PathLike, **options: Any) -> Scene:

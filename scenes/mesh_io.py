@@ -2,7 +2,8 @@
 OFF) into a `Scene` with labelled instances, and the reading pieces it shares with
 `scenes.models.load_mesh_file` (one furniture model): `open_mesh_file` (referenced files that
 are missing warn with `MissingTextureWarning`), `mesh_parts` (node transforms applied, textures
-sampled to vertex colours by `vertex_colours`) and `join_parts`.
+sampled to vertex colours by `vertex_colours`), `join_parts`, and `apply_frame` (units and up
+axis as `scenes.mesh_frame.resolve_frame` decides them).
 
 Errors: `FileNotFoundError` naming the file, `PointCloudError` (points but no faces),
 `EmptySceneError` (no triangle), `NonFiniteVertexError` (NaN / inf vertex), all but the first
@@ -21,6 +22,7 @@ import numpy as np
 import trimesh
 
 from scenes.labels import clean_label, guess_nyu40
+from scenes.mesh_frame import MeshFrame, kinds_for, report_frame, resolve_frame
 from scenes.scene import Instance, Scene, SceneError
 
 MESH_SUFFIXES = (".ply", ".obj", ".glb", ".gltf", ".stl", ".off")
@@ -52,12 +54,17 @@ class MissingTextureWarning(UserWarning):
     without them). `scenes.models.MissingTextureWarning` is this class."""
 
 
-def load_mesh(path: str | os.PathLike, y_up: bool | None = None, label: str | None = None, *,
-              split: bool | None = None, ground: bool = True) -> Scene:
-    """A mesh file as a `Scene` with labelled instances.
+def load_mesh(path: str | os.PathLike, up: str = "auto", label: str | None = None, *,
+              units: str | float = "auto", split: bool | None = None,
+              ground: bool = True) -> Scene:
+    """A mesh file as a `Scene` with labelled instances, z-up in metres.
 
-    - `y_up`: the file is y-up and is rotated to z-up; default True for .gltf/.glb (the glTF
-      convention), False otherwise.
+    - `up`: the file's up axis, "y" (rotated to z-up), "z" or "auto"; `units`: "m", "cm", "mm",
+      "in", a number (metres per file unit, unchecked) or "auto". glTF is metres and y-up; for
+      the rest "auto" decides from plausible sizes and the geometry (`scenes.mesh_frame`),
+      with one `FrameGuessWarning` per file saying what it chose and why; an implausible size
+      is `ImplausibleSizeError`. A file whose name names furniture must have a furniture size,
+      any other may also be a room or a whole scan.
     - Instances: `split=False` makes the whole file one instance labelled `label` (default: the
       file stem without a Poly Haven resolution suffix such as "_1k"). `split=True` makes one
       instance per geometry node, labelled by the node name. `split=None` (default): OBJ, PLY,
@@ -67,7 +74,8 @@ def load_mesh(path: str | os.PathLike, y_up: bool | None = None, label: str | No
       comes out as one object is labelled as with `split=False`.
     - `ground`: translate so the lowest vertex is at z = 0 (the floor).
     Vertex colours are kept; textures become vertex colours (`visual.to_color()`), else grey.
-    Missing texture files give one `MissingTextureWarning` naming them."""
+    Missing texture files give one `MissingTextureWarning` naming them. `meta["frame"]` holds
+    the units and up axis chosen and why (`MeshFrame.to_dict`)."""
     path = Path(path)
     if not path.is_file():
         raise FileNotFoundError(f"mesh file not found: {path}")
@@ -76,7 +84,6 @@ def load_mesh(path: str | os.PathLike, y_up: bool | None = None, label: str | No
         raise UnknownFormatError(f"{path}: unknown mesh format {suffix!r}; supported: "
                                  f"{', '.join(MESH_SUFFIXES)}")
     is_gltf = suffix in (".gltf", ".glb")
-    y_up = is_gltf if y_up is None else y_up
     kwargs = {"split_object": True, "group_material": False} if suffix == ".obj" and split else {}
     loaded, missing = open_mesh_file(path, **kwargs)
     parts, points = mesh_parts(loaded)
@@ -92,24 +99,37 @@ def load_mesh(path: str | os.PathLike, y_up: bool | None = None, label: str | No
         key = _merge_parts([p.top for p in parts])
     else:
         key = [""] * len(parts)
+    names = list(dict.fromkeys(key))
     vertices, faces, colours = join_parts(parts)
     check_vertices(vertices, path)
-    if y_up:
-        vertices = vertices @ Y_UP_TO_Z_UP[:3, :3].T
+    one = label or clean_label(path.stem)
+    frame = resolve_frame(vertices, faces, path, units=units, up=up, label=one,
+                          kinds=kinds_for(one if len(names) == 1 else None))
+    report_frame(frame, path)
+    vertices = apply_frame(vertices, frame)
     shift = np.array([0.0, 0.0, -vertices[:, 2].min() if ground else 0.0])
     vertices = vertices + shift
 
-    names = list(dict.fromkeys(key))
     face_code = np.repeat([names.index(k) for k in key], [len(p.faces) for p in parts])
     instances = []
     for k, name in enumerate(names):
-        text = (label or clean_label(path.stem)) if len(names) == 1 else clean_label(name)
+        text = one if len(names) == 1 else clean_label(name)
         instances.append(Instance(id=k, label=text, nyu40=guess_nyu40(text),
                                   faces=np.flatnonzero(face_code == k)))
     mesh = trimesh.Trimesh(vertices, faces, vertex_colors=colours, process=False)
-    meta = {"source": str(path), "format": suffix.lstrip("."), "y_up": bool(y_up),
-            "translation": shift.tolist(), "missing_textures": missing}
+    meta = {"source": str(path), "format": suffix.lstrip("."), "up": frame.up,
+            "units": frame.units, "frame": frame.to_dict(), "translation": shift.tolist(),
+            "missing_textures": missing}
     return Scene(mesh, instances, name=clean_label(path.stem), meta=meta)
+
+
+def apply_frame(vertices: np.ndarray, frame: MeshFrame) -> np.ndarray:
+    """File coordinates `(V, 3)` -> z-up metres: y-up files turned by `Y_UP_TO_Z_UP` (a proper
+    rotation, so face winding is kept), then scaled by `frame.scale`."""
+    out = np.asarray(vertices, np.float64)
+    if frame.up == "y":
+        out = out @ Y_UP_TO_Z_UP[:3, :3].T
+    return out * frame.scale
 
 
 # -- reading mesh files (shared with scenes.models.load_mesh_file) -----------------------------

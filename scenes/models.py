@@ -7,8 +7,12 @@ colours (from the diffuse texture sampled at the vertices, or the material colou
 named by source: "polyhaven:sofa_03", "sh3d:<catalog id>" (e.g. "sh3d:Blend Swap CC-0#armchair").
 
 glTF and Sweet Home 3D models are y-up with their front towards +z; `Y_UP_TO_Z_UP` (defined in
-`scenes.loaders`, as is `MissingTextureWarning`; both re-exported here) is the proper rotation
-(det +1) taking up to +z and that front to +y: (x, y, z) -> (-x, z, y).
+`scenes.mesh_io`) is the proper rotation (det +1) taking up to +z and that front to +y:
+(x, y, z) -> (-x, z, y). Any other mesh file is read by `load_mesh_file`, with its units and up
+axis given or decided by `scenes.mesh_frame` (a furniture size is required).
+
+Sit / lie surfaces of real models are estimated by `estimate_supports`, in metres, with a ray
+grid of at most `SUPPORT_MAX_RAYS` rays whatever the model.
 """
 
 from __future__ import annotations
@@ -26,8 +30,16 @@ import trimesh
 
 from msq_hsi.paths import DATA_ENV, data_root
 from scenes.furniture import Support
-from scenes.labels import nyu40_id
-from scenes.mesh_io import Y_UP_TO_Z_UP, join_parts, mesh_parts, open_mesh_file
+from scenes.labels import furniture_kind, label_class, nyu40_id
+from scenes.mesh_frame import FURNITURE, report_frame, resolve_frame
+from scenes.mesh_io import (
+    Y_UP_TO_Z_UP,
+    apply_frame,
+    check_vertices,
+    join_parts,
+    mesh_parts,
+    open_mesh_file,
+)
 
 SH3D_DIR = Path("/usr/share/sweethome3d/furniture")
 SH3D_ENV = "MSQ_HSI_SH3D_DIR"  # overrides SH3D_DIR
@@ -36,10 +48,17 @@ POLYHAVEN: dict[str, str] = {
     "painted_wooden_stool": "stool", "sofa_03": "sofa", "wooden_table_02": "table",
     "wooden_bookshelf_worn": "bookshelf", "painted_wooden_cabinet": "cabinet",
 }
-# furniture labels a person sits or lies on, and the height band (m) their surface lies in
+# furniture a person sits or lies on, by canonical name (`scenes.labels.label_class`: "couch",
+# "Settee_02" -> sofa, "oakChair", "office chair" -> chair), and the height band (m) the seat
+# or mattress lies in
 _SIT_BAND = {"chair": (0.3, 0.8), "armchair": (0.3, 0.6), "sofa": (0.3, 0.6),
              "stool": (0.3, 0.9), "bench": (0.3, 0.6), "toilet": (0.3, 0.55), "bed": (0.25, 0.9)}
 _LIE = {"sofa", "bed"}
+# The support ray grid: 2 cm (a seat cushion's resolution) up to SUPPORT_MAX_RAYS rays; a bigger
+# footprint gets a coarser grid, sqrt(area / SUPPORT_MAX_RAYS), so a 2.3 x 2 m bed is still cast
+# at 2 cm (11 500 rays) and a 20 x 20 m footprint at 14 cm. Each ray is one embree query.
+SUPPORT_STEP = 0.02
+SUPPORT_MAX_RAYS = 20_000
 
 
 class ModelNotAvailable(FileNotFoundError):
@@ -70,26 +89,64 @@ def normalize(mesh: trimesh.Trimesh, up: str = "z") -> trimesh.Trimesh:
     return mesh
 
 
-def load_mesh_file(path: str | os.PathLike, up: str = "z") -> trimesh.Trimesh:
+def load_mesh_file(path: str | os.PathLike, up: str = "auto", units: str | float = "auto", *,
+                   label: str | None = None,
+                   scale: float | tuple[float, float, float] = 1.0) -> trimesh.Trimesh:
     """Any mesh file trimesh reads (PLY, OBJ, GLB/glTF, STL, ...) as one coloured mesh in the
-    furniture frame (see `normalize`); read as `scenes.loaders.load_mesh` reads it (missing
-    texture files warn with `MissingTextureWarning`, unreadable files are a `SceneError`)."""
+    furniture frame (see `normalize`), in metres; read as `scenes.mesh_io.load_mesh` reads it
+    (missing texture files warn with `MissingTextureWarning`, unreadable files are a
+    `SceneError`). `up` ("auto", "y", "z") and `units` ("auto", "m", "cm", "mm", "in" or metres
+    per file unit) as in `scenes.mesh_frame`; the size once multiplied by `scale` (a layout
+    object's) must be a piece of furniture's. `label` (default: the file stem) helps `auto`.
+    `metadata["frame"]` holds what was chosen and why."""
     loaded, _ = open_mesh_file(path)
-    return normalize(to_colored_mesh(loaded), up)
+    mesh = to_colored_mesh(loaded)
+    check_vertices(mesh.vertices, path)
+    frame = resolve_frame(mesh.vertices, mesh.faces, path, units=units, up=up,
+                          label=label or Path(path).stem, kinds=(FURNITURE,), scale=scale)
+    report_frame(frame, path)
+    mesh = trimesh.Trimesh(apply_frame(mesh.vertices, frame), mesh.faces,
+                           vertex_colors=mesh.visual.vertex_colors, process=False)
+    mesh.metadata["frame"] = frame.to_dict()
+    return normalize(mesh, "z")
 
 
-def estimate_supports(mesh: trimesh.Trimesh, label: str) -> list[Support]:
+def support_grid(bounds: np.ndarray) -> tuple[np.ndarray, float]:
+    """Ray origins `(N, 2)` (xy, cell centres) over the footprint of `bounds` `(2, 3)` and the
+    grid step: `SUPPORT_STEP`, or coarser so that N <= `SUPPORT_MAX_RAYS`."""
+    (x0, y0, _), (x1, y1, _) = np.asarray(bounds, float)
+    w, d = max(x1 - x0, 1e-9), max(y1 - y0, 1e-9)
+    step = max(SUPPORT_STEP, float(np.sqrt(w * d / SUPPORT_MAX_RAYS)))
+    nx, ny = max(1, int(w / step + 1e-9)), max(1, int(d / step + 1e-9))  # <= w d / step^2
+    while nx * ny > SUPPORT_MAX_RAYS:  # a degenerate side of 1 cell: shrink the other
+        nx, ny = (nx - 1, ny) if nx > ny else (nx, ny - 1)
+    gx, gy = np.meshgrid(x0 + (np.arange(nx) + 0.5) * w / nx, y0 + (np.arange(ny) + 0.5) * d / ny)
+    return np.c_[gx.ravel(), gy.ravel()], step
+
+
+def estimate_supports(mesh: trimesh.Trimesh, label: str,
+                      scale: float | tuple[float, float, float] | np.ndarray = 1.0
+                      ) -> list[Support]:
     """Sit/lie surfaces of a real model (furniture frame), from its visible top surface: rays
-    cast down on a 2 cm grid over the footprint give a height map; the seat height is the height
-    in `label`'s band (e.g. 0.3-0.6 m for a sofa) with the most hits within 3 cm, and the rect is
-    the 2nd-98th percentile xy extent of those hits. [] for labels nobody sits on."""
-    band = _SIT_BAND.get(label)
+    cast down on `support_grid` over the footprint (2 cm, at most `SUPPORT_MAX_RAYS` rays) give
+    a height map; the seat height is the height in the band of `label`'s kind (`label_class`:
+    "couch" -> sofa, 0.3-0.6 m) with the most hits within 3 cm, and the rect is the 2nd-98th
+    percentile xy extent of those hits. [] for kinds nobody sits on.
+
+    `scale` (a number or `(3,)`) is the scale the mesh will be placed at: the estimate runs on
+    the scaled mesh, so bands and grid are in metres, and the result is given back in the
+    mesh's own frame (divided by `scale`)."""
+    kind = label_class(label)
+    band = _SIT_BAND.get(kind or "")
     if band is None:
         return []
-    (x0, y0, _), (x1, y1, z1) = mesh.bounds
-    gx, gy = np.meshgrid(np.arange(x0 + 0.01, x1, 0.02), np.arange(y0 + 0.01, y1, 0.02))
-    origins = np.c_[gx.ravel(), gy.ravel(), np.full(gx.size, z1 + 1.0)]
-    hits, _, _ = mesh.ray.intersects_location(origins, np.tile([0.0, 0.0, -1.0], (gx.size, 1)),
+    s3 = np.broadcast_to(np.asarray(scale, float), (3,))
+    if not np.allclose(s3, 1.0):
+        mesh = trimesh.Trimesh(np.asarray(mesh.vertices) * s3, mesh.faces, process=False)
+    xy, _ = support_grid(mesh.bounds)
+    top = mesh.bounds[1, 2]
+    origins = np.c_[xy, np.full(len(xy), top + 1.0)]
+    hits, _, _ = mesh.ray.intersects_location(origins, np.tile([0.0, 0.0, -1.0], (len(xy), 1)),
                                               multiple_hits=False)
     z = hits[:, 2] if len(hits) else np.zeros(0)
     z_in = z[(z >= band[0]) & (z <= band[1])]
@@ -98,11 +155,12 @@ def estimate_supports(mesh: trimesh.Trimesh, label: str) -> list[Support]:
     candidates = np.arange(band[0], band[1] + 1e-9, 0.01)
     counts = [(np.abs(z_in - c) <= 0.03).sum() for c in candidates]
     near = np.abs(z - candidates[int(np.argmax(counts))]) <= 0.03
-    height = float(np.median(z[near]))
-    lo, hi = np.percentile(hits[near, :2], 2, axis=0), np.percentile(hits[near, :2], 98, axis=0)
+    height = float(np.median(z[near]) / s3[2])
+    lo = np.percentile(hits[near, :2], 2, axis=0) / s3[:2]
+    hi = np.percentile(hits[near, :2], 98, axis=0) / s3[:2]
     rect = (float(lo[0]), float(lo[1]), float(hi[0]), float(hi[1]))
     out = [Support("sit", round(height, 4), tuple(round(v, 4) for v in rect))]  # type: ignore
-    if label in _LIE:
+    if kind in _LIE:
         out.append(Support("lie", out[0].height, out[0].rect))
     return out
 
@@ -128,7 +186,8 @@ def _polyhaven(name: str, root: str) -> trimesh.Trimesh:
     if not path.is_file():
         raise ModelNotAvailable(f"Poly Haven model {name!r} not found at {path} (the shared data "
                                 f"folder is absent; set ${DATA_ENV} to point at it)")
-    return _finish(load_mesh_file(path, up="y"), f"polyhaven:{name}", POLYHAVEN[name])
+    mesh = load_mesh_file(path, up="y", units="m")
+    return _finish(mesh, f"polyhaven:{name}", POLYHAVEN[name])
 
 
 def load_polyhaven(name: str, root: str | os.PathLike | None = None) -> trimesh.Trimesh:
@@ -247,21 +306,11 @@ def _sweethome3d(entry: SH3DEntry) -> trimesh.Trimesh:
     return _finish(normalize(mesh, up="y"), entry.source, label)
 
 
-_SH3D_WORDS = {"armchair": "armchair", "sofa": "sofa", "couch": "sofa", "bed": "bed",
-               "desk": "desk", "stool": "stool", "bench": "bench", "toilet": "toilet",
-               "bookcase": "bookshelf", "shelves": "bookshelf", "wardrobe": "wardrobe",
-               "cupboard": "cabinet", "cabinet": "cabinet", "chair": "chair", "table": "table"}
-
-
 def _sh3d_label(entry: SH3DEntry) -> str:
-    """A furniture label from the catalog name's head noun, its last word ("Corner sofa" ->
-    "sofa", "Toilet brush" -> "toilet brush", i.e. not a toilet)."""
-    name = entry.name.lower().strip()
-    if "bedside" in name or "night" in name:
-        return "nightstand"
-    words = re.findall(r"[a-z]+", name)
-    last = words[-1] if words else ""
-    return _SH3D_WORDS.get(last, _SH3D_WORDS.get(last.removesuffix("s"), name or "object"))
+    """A furniture label from the catalog name's head noun (`scenes.labels.furniture_kind`:
+    "Corner sofa" -> "sofa", "Bedside table" -> "night stand"), else the name ("Toilet brush"
+    stays "toilet brush", not a toilet)."""
+    return furniture_kind(entry.name) or entry.name.lower().strip() or "object"
 
 
 def load_sweethome3d(entry: SH3DEntry | str,

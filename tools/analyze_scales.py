@@ -28,11 +28,12 @@ sys.path.insert(0, str(REPO / "tools"))
 
 from benchlib import command, machine  # noqa: E402
 
+from msq.metrics import mpjpe  # noqa: E402
 from msq.skeleton import KINEMATIC_CHAINS  # noqa: E402
 from msq.tokenizer import MSQTokenizer  # noqa: E402
 from msq.train import data as D  # noqa: E402
 from msq.train.evaluate import windows_tensor  # noqa: E402
-from msq.train.metrics import evaluate_reconstruction, mpjpe  # noqa: E402
+from msq.train.metrics import evaluate_reconstruction  # noqa: E402
 from msq_hsi.atomic import atomic_path, write_atomic  # noqa: E402
 
 CHAIN_COLOURS = ("#d62728", "#1f77b4", "#333333", "#ff7f0e", "#2ca02c")

@@ -1,15 +1,22 @@
 """`hsi demo`: the project's main job on its default input (see configs/demo.yaml).
 
-Two parts: the scene pipeline (room -> synthesised motion -> instruction -> scores -> video,
-contact sheet and exports), which needs nothing outside the repository, and the mocap pipeline
-on a real CMU take (import, both representations and back, BVH round trip); then the motion
-tasks of a trained generator bundle (hsi/demo/tasks.py; skipped with a note without one)."""
+1. scene: `hsi generate`'s pipeline (`hsi.pipeline`) on the demo room and a HUMANISE-style
+   instruction: the sentence grounded to an instance, the planner's path, the "control"
+   generator, scores in the room, a video and contact sheet, NPZ / BVH / GLB exports;
+2. data engine: the same request as the data engine makes it (the synthetic body walks to the
+   grounded seat and sits down), checked for quality and scored the same way, the reference the
+   generated motion is compared to;
+3. mocap: a real CMU take imported, both representations and back, BVH round trip (skipped with
+   a note when ../shared/data is absent);
+4. motion tasks of the generator bundle (hsi/demo/tasks.py; skipped with a note without one).
+"""
 
 from __future__ import annotations
 
 import json
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -26,13 +33,17 @@ from msq_hsi.paths import data_root
 @dataclass
 class DemoConfig:
     room: str = "demo:living_room"
-    target: str = "sofa"
+    instruction: str = "sit on the sofa"
+    loader: str = "auto"
     start: list[float] = field(default_factory=lambda: [2.2, -1.4])
     seed: int = 0
+    generator: str = "control"
+    hooks: list[str] = field(default_factory=list)
     width: int = 640
     height: int = 480
     camera: str = "threequarter"
     take: str | None = None
+    data_root: str | None = None   # the real-data folder; None = $MSQ_HSI_DATA or ../shared/data
     asf: str | None = None
     fps: float | None = None
     out: str = "outputs/demo"
@@ -41,12 +52,13 @@ class DemoConfig:
     tasks: TasksDemoConfig = field(default_factory=TasksDemoConfig)
 
 
-def _default_take() -> Path:
-    path = data_root() / "cmu" / "131_01.bvh"
+def _default_take(root: str | None = None) -> Path:
+    path = data_root(root) / "cmu" / "131_01.bvh"
     if not path.is_file():
         raise FileNotFoundError(
-            f"the default take {path} is absent (it ships in ../shared/data beside the project); "
-            "pass take=PATH to any BVH file, or take=FILE.amc asf=FILE.asf"
+            f"the default take {path} is absent (it ships in ../shared/data beside the project; "
+            "data_root= or $MSQ_HSI_DATA point elsewhere); pass take=PATH to any BVH file, or "
+            "take=FILE.amc asf=FILE.asf"
         )
     return path
 
@@ -56,45 +68,66 @@ def _per_joint_error_mm(a: np.ndarray, b: np.ndarray) -> dict[str, float]:
     return {"mean_mm": float(err.mean()), "max_mm": float(err.max())}
 
 
-def run_scene_demo(cfg: DemoConfig, out: Path) -> dict:
-    """Synthesise, describe, score, render and export one motion in `cfg.room`."""
+def run_scene_demo(cfg: DemoConfig, out: Path) -> tuple[dict, Any]:
+    """Stage 1: the pipeline on `cfg.room` and `cfg.instruction`, rendered and exported."""
     from hsi.export import export
+    from hsi.pipeline import PipelineConfig, run
     from hsi.render.config import render_config
     from hsi.render.renderer import render_motion
+
+    result = run(PipelineConfig(scene=cfg.room, text=cfg.instruction, loader=cfg.loader,
+                                start=list(cfg.start), seed=cfg.seed, generator=cfg.generator,
+                                hooks=list(cfg.hooks), checkpoint=cfg.tasks_checkpoint
+                                or "checkpoints/msq-t2m"))
+    motion, figures = result.motions[0], result.scores[0]
+    render = render_config([f"width={cfg.width}", f"height={cfg.height}"])
+    video = render_motion(motion, result.scene, camera=cfg.camera, out=out / "scene.mp4",
+                          config=render, sheet=out / "scene_sheet.png",
+                          target=result.grounding.target_id, text=motion.text, progress=False)
+    files = export(motion, result.scene, out, scores=figures, name="scene_motion")
+    g, plan = result.grounding, result.plan.to_dict()
+    summary = {
+        "room": cfg.room, "instruction": cfg.instruction, "understood": g.to_dict(),
+        "target": {"id": g.target_id, "label": g.target_label},
+        "plan": {k: plan[k] for k in ("start_xy", "goal_xy", "path_m", "frames", "fps",
+                                      "phases")},
+        "text": motion.text, "frames": motion.num_frames, "fps": motion.fps,
+        "generator": cfg.generator, "hooks": result.hooks,
+        "scores": {k: float(v) for k, v in figures.items()},
+        "timings_s": {k: round(v, 3) for k, v in result.timings.items()},
+        "files": sorted([video.name, "scene_sheet.png", *(p.name for p in files.values())]),
+    }
+    return summary, result
+
+
+def run_engine_demo(cfg: DemoConfig, result: Any, out: Path) -> dict:
+    """Stage 2: the data engine's own motion for the grounded sit (walk there, sit down),
+    quality-checked and scored like the generated one."""
     from hsi.scoring.scorer import score
     from hsi.synth.language import instruction
     from hsi.synth.parametric_body import BodyShape
     from hsi.synth.quality import check_motion
     from hsi.synth.sequence import walk_and_sit
-    from scenes.loaders import load_scene
 
+    room, g = result.scene, result.grounding
+    if g.action != "sit":
+        return {"skipped": f"the data-engine reference is a walk-and-sit; the instruction asks "
+                           f"for {g.action!r}"}
     rng = np.random.default_rng(cfg.seed)
-    room = load_scene(cfg.room)
-    seats = room.instances_by_label(cfg.target)
-    if not seats:
-        raise ValueError(f"room {cfg.room} has no {cfg.target!r}; labels: {room.labels}")
-    target = seats[0]
     shape = BodyShape.sample(rng)
-    motion = walk_and_sit(room, target.id, shape, rng, start_xy=tuple(cfg.start))
-    said = instruction(room, "sit", target.id, rng)
+    motion = walk_and_sit(room, g.target_id, shape, rng, start_xy=tuple(cfg.start))
+    said = instruction(room, "sit", g.target_id, rng)
     if said is not None:
         motion = motion.copy(text=said.text)
     quality = check_motion(motion.joints, motion.fps, foot_heights=motion.meta["foot_heights"])
     points = room.points(8192, seed=cfg.seed)
-    figures = score(motion, points, points.instance == target.id, action="sit", scene=room)
-    render = render_config([f"width={cfg.width}", f"height={cfg.height}"])
-    video = render_motion(motion, room, camera=cfg.camera, out=out / "scene.mp4", config=render,
-                          sheet=out / "scene_sheet.png", target=target.id, text=motion.text,
-                          progress=False)
-    files = export(motion, room, out, scores=figures, name="scene_motion")
-    return {
-        "room": cfg.room, "target": {"id": target.id, "label": target.label},
-        "text": motion.text, "frames": motion.num_frames, "fps": motion.fps,
-        "body_stature_m": round(float(shape.stature), 3),
-        "quality_passed": bool(quality.passed), "quality_failures": list(quality.failures),
-        "scores": {k: float(v) for k, v in figures.items()},
-        "files": sorted([video.name, "scene_sheet.png", *(p.name for p in files.values())]),
-    }
+    figures = score(motion, points, points.instance == g.target_id, action="sit", scene=room)
+    motion.save(out / "engine_motion.npz")
+    return {"text": motion.text, "frames": motion.num_frames, "fps": motion.fps,
+            "body_stature_m": round(float(shape.stature), 3),
+            "quality_passed": bool(quality.passed), "quality_failures": list(quality.failures),
+            "scores": {k: float(v) for k, v in figures.items()},
+            "files": ["engine_motion.npz"]}
 
 
 def run_demo(cfg: DemoConfig) -> dict:
@@ -106,10 +139,14 @@ def run_demo(cfg: DemoConfig) -> dict:
             raise FileNotFoundError(f"take={take}: no such motion file")
     else:
         try:
-            take = _default_take()
+            take = _default_take(cfg.data_root)
         except FileNotFoundError as err:
             skipped = str(err)
-    summary = {"scene": run_scene_demo(cfg, out)}
+    from msq_hsi.atomic import writable_dir
+
+    writable_dir(out)
+    scene, result = run_scene_demo(cfg, out)
+    summary = {"scene": scene, "engine": run_engine_demo(cfg, result, out)}
     summary["mocap"] = run_mocap_demo(cfg, take, out) if take else {"skipped": skipped}
     summary["tasks"] = run_motion_tasks(cfg, out)
     _write_summary(out, summary)
@@ -117,14 +154,11 @@ def run_demo(cfg: DemoConfig) -> dict:
 
 
 def run_motion_tasks(cfg: DemoConfig, out: Path) -> dict:
-    """The motion-tasks stage (hsi/demo/tasks.py) on the scene stage's room and motion."""
-    from scenes.loaders import load_scene
-
-    return run_tasks_demo(cfg.tasks_checkpoint, cfg.tasks, room=load_scene(cfg.room),
-                          start_xy=cfg.start, target=cfg.target,
-                          scene_npz=out / "scene_motion.npz", out=out,
-                          render={"width": cfg.width, "height": cfg.height,
-                                  "camera": cfg.camera})
+    """The motion-tasks stage (hsi/demo/tasks.py), inpainting the data engine's motion."""
+    source = out / "engine_motion.npz"
+    if not source.is_file():
+        return {"skipped": "no data-engine motion to inpaint (stage 2 was skipped)"}
+    return run_tasks_demo(cfg.tasks_checkpoint, cfg.tasks, scene_npz=source, out=out)
 
 
 def _write_summary(out: Path, summary: dict) -> None:
@@ -177,21 +211,34 @@ def run_mocap_demo(cfg: DemoConfig, take: Path, out: Path) -> dict:
     return summary
 
 
+def _scores(f: dict) -> str:
+    return (f"goal distance {f['goal_distance']:.3f} m, contact {f['contact']:.3f}, "
+            f"non-collision {f['non_collision']:.4f}, foot skating {f['foot_skating']:.3f} m/s, "
+            f"floor penetration max {f['floor_penetration_max']:.3f} m")
+
+
 def _markdown(summary: dict) -> str:
     sc = summary["scene"]
-    f = sc["scores"]
+    u, p = sc["understood"], sc["plan"]
     rows = [
-        ("scene", f"{sc['room']}, target {sc['target']['label']} (instance {sc['target']['id']})"),
-        ("instruction", sc["text"]),
-        ("synthesised motion", f"{sc['frames']} frames @ {sc['fps']:g} fps, body "
-                               f"{sc['body_stature_m']} m, quality checks "
-                               f"{'passed' if sc['quality_passed'] else sc['quality_failures']}"),
-        ("scores", f"goal distance {f['goal_distance']:.3f} m, contact {f['contact']:.3f}, "
-                   f"non-collision {f['non_collision']:.4f}, foot skating "
-                   f"{f['foot_skating']:.3f} m/s, floor penetration max "
-                   f"{f['floor_penetration_max']:.3f} m"),
+        ("scene", f"{sc['room']}: \"{sc['instruction']}\""),
+        ("understood", f"{u['action']} -> {sc['target']['label']} (instance "
+                       f"{sc['target']['id']}); {u['why']}"),
+        ("plan", f"{p['start_xy']} -> {p['goal_xy']}, {p['path_m']} m, {p['frames']} frames @ "
+                 f"{p['fps']:g} fps: " + ", ".join(f"{n} {a}-{b}" for n, a, b in p["phases"])),
+        ("generated motion", f"{sc['generator']}: {sc['frames']} frames @ {sc['fps']:g} fps"),
+        ("scores (generated)", _scores(sc["scores"])),
+        ("pipeline time", ", ".join(f"{k} {v:.2f} s" for k, v in sc["timings_s"].items())),
         ("scene outputs", ", ".join(sc["files"])),
     ]
+    e = summary["engine"]
+    if "skipped" in e:
+        rows.append(("data engine", f"skipped: {e['skipped']}"))
+    else:
+        rows += [("data engine", f"\"{e['text']}\": {e['frames']} frames @ {e['fps']:g} fps, "
+                                 f"body {e['body_stature_m']} m, quality checks "
+                                 f"{'passed' if e['quality_passed'] else e['quality_failures']}"),
+                 ("scores (data engine)", _scores(e["scores"]))]
     s = summary["mocap"]
     if "skipped" in s:
         rows.append(("mocap", f"skipped: {s['skipped']}"))

@@ -42,7 +42,7 @@ from hsi.render.gl import _GL, ZNEAR
 from hsi.render.overlay import caption_layer, draw_overlays
 from msq.motion import Motion
 
-COMMAND_KEYS = ("motion", "scene", "out", "sheet", "target", "gt", "text")
+COMMAND_KEYS = ("motion", "scene", "out", "sheet", "target", "gt", "text", "loader")
 
 
 # -- inputs ------------------------------------------------------------------------------------
@@ -50,7 +50,9 @@ def _as_motion(motion: Any, fps: float | None, where: str) -> Motion:
     if isinstance(motion, Motion):
         return motion
     if isinstance(motion, str | os.PathLike):
-        return Motion.load(motion)
+        from msq.io import read_motion
+
+        return read_motion(motion)
     return Motion(joints=np.asarray(motion), fps=fps or 30.0, meta={"source": where})
 
 
@@ -103,9 +105,10 @@ def _camera(camera: Any, stacked: np.ndarray, k: Intrinsics, fps: float, scene: 
 
 def prepare(motion: Any, scene: Any, camera: Any = None, config: RenderConfig | None = None, *,
             target: int | str | None = None, gt: Any = None, text: str | None = None,
-            fast: bool | None = None) -> RenderJob:
-    """Load and check every input (no GL yet); raises before any frame is drawn."""
-    from scenes.loaders import load_scene
+            fast: bool | None = None, loader: str = "auto") -> RenderJob:
+    """Load and check every input (no GL yet); raises before any frame is drawn. A scene given
+    by name or path is loaded with the `scene_loader` plugin `loader`."""
+    from hsi.plugins import load_scene
 
     cfg = config or render_config()
     main = _as_motion(motion, cfg.fps, "motion")
@@ -115,7 +118,7 @@ def prepare(motion: Any, scene: Any, camera: Any = None, config: RenderConfig | 
     n = max(len(m) for m in motions)  # a shorter motion holds its last pose
     joints = [np.concatenate([m.joints, np.repeat(m.joints[-1:], n - len(m), 0)]).astype(float)
               for m in motions]
-    scene = scene if hasattr(scene, "mesh") else load_scene(scene)
+    scene = scene if hasattr(scene, "mesh") else load_scene(scene, loader)
     faces, extra = _target_faces(scene, target)
     stacked = np.concatenate(joints, axis=1)  # (T, 22 * bodies, 3); the first body leads
     text = main.text if text is None else text
@@ -225,8 +228,9 @@ def _write(job: RenderJob, out: Path, progress: bool = True,
 
 
 def main(overrides: list[str]) -> Path:
-    """`hsi render motion=M.npz scene=S [camera=...] [out=result.mp4] [target=...] [gt=G.npz]
-    [text=...] [sheet=SHEET.png] [render options, e.g. width=320 or render.width=320]`."""
+    """`hsi render motion=M.npz|.bvh|.npy scene=S [loader=auto] [camera=...] [out=result.mp4]
+    [target=...] [gt=G.npz] [text=...] [sheet=SHEET.png] [render options, e.g. width=320 or
+    render.width=320]`."""
     from msq.config import ConfigError
 
     cmd: dict[str, str] = {}
@@ -247,7 +251,8 @@ def main(overrides: list[str]) -> Path:
         for path in (out, *([Path(sheet)] if sheet else [])):
             _check_output(path)
         job = prepare(cmd["motion"], cmd["scene"], None, cfg, target=cmd.get("target"),
-                      gt=cmd.get("gt"), text=cmd.get("text"))
+                      gt=cmd.get("gt"), text=cmd.get("text"),
+                      loader=cmd.get("loader") or "auto")
         backend = select_backend(cfg.backend)
         print(f"hsi render: OpenGL backend {backend.name} ({backend.renderer}; "
               f"{backend.reason})", file=sys.stderr)

@@ -14,22 +14,24 @@ Definitions (DESIGN.md "Scoring"; body signed distance sd is positive inside the
   floor (msq.io.load_bvh, HumanML3D), so a body standing on the floor scores 0; `sole_offset`
   lowers the sole below the joints (e.g. 0.045 for the bottom of the foot capsules).
 - `foot_skating` (m/s): mean horizontal speed of the foot joints over the frame steps in which the
-  joint is within `foot_contact_height` of its supporting surface at both ends (0 without any).
+  joint is within `foot_contact_height` of its supporting surface at both ends (0 without any):
+  the `speed` of `msq.metrics.foot_skating`, the project's one definition (whose `ratio` is the
+  motion-task table's figure), given this scorer's supports and sole offset.
 The supporting surface is `SceneQuery.floor_height` under each foot when a scene is given (the
 highest surface at most `support_search` above the foot; z = 0 where there is none), else z = 0.
 """
 
 from __future__ import annotations
 
-import json
 import re
-from dataclasses import asdict, dataclass, fields
+from dataclasses import dataclass, fields
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from hsi.plugins import register
+from hsi.registry import register
 from hsi.scoring import body_proxy as body
+from msq.metrics import foot_skating
 from msq.skeleton import FEET
 
 if TYPE_CHECKING:
@@ -48,6 +50,7 @@ _STAND_UP = re.compile(r"\b(stand|stands|standing|get|gets|getting)[\s_-]*up\b|\
 class ScoreConfig:
     """Options of `score` (also the fields of configs/score.yaml)."""
 
+    _none_allowed = False  # the `hsi score` command's config leaves options to the scorer
     contact_threshold: float = 0.05   # m; a scene point within this of the skin is a contact
     foot_contact_height: float = 0.05  # m; a foot joint this close to its support is planted
     # m; surfaces higher than this above a foot do not carry it: small, so that a foot hanging
@@ -60,7 +63,7 @@ class ScoreConfig:
     def __post_init__(self) -> None:
         for f in fields(ScoreConfig):  # not the command's extra fields
             value = getattr(self, f.name)
-            if value is None and isinstance(self, ScoreCommandConfig):
+            if value is None and self._none_allowed:
                 continue  # the command leaves it to the scorer
             if not np.isfinite(value) or value < 0 or (f.name == "fps" and value == 0):
                 raise ValueError(f"score option {f.name} must be a finite number >= 0 "
@@ -112,17 +115,6 @@ def floor_penetration(feet: np.ndarray, support: np.ndarray, sole_offset: float,
     return float(depth.max()), float(depth.mean())
 
 
-def foot_skating(feet: np.ndarray, support: np.ndarray, fps: float, contact_height: float,
-                 sole_offset: float = 0.0) -> float:
-    """Mean horizontal speed (m/s) of foot joints `(T, F, 3)` over steps planted at both ends."""
-    if len(feet) < 2:
-        return 0.0
-    planted = (feet[..., 2] - sole_offset - support) < contact_height          # (T, F)
-    both = planted[1:] & planted[:-1]
-    speed = np.linalg.norm(np.diff(feet[..., :2], axis=0), axis=-1) * fps     # (T-1, F)
-    return float(speed[both].mean()) if both.any() else 0.0
-
-
 def score(joints: Any, scene_points: ScenePoints | np.ndarray,
           target_mask: np.ndarray | None = None, action: str = "",
           config: ScoreConfig | None = None, *, scene: Scene | SceneQuery | None = None,
@@ -153,8 +145,9 @@ def score(joints: Any, scene_points: ScenePoints | np.ndarray,
     support = support_heights(feet, query, config.support_search)
     out["floor_penetration_max"], out["floor_penetration_mean"] = floor_penetration(
         feet, support, config.sole_offset)
-    out["foot_skating"] = foot_skating(feet, support, fps, config.foot_contact_height,
-                                       config.sole_offset)
+    out["foot_skating"] = foot_skating(joints, fps, support, feet=FEET,
+                                       height=config.foot_contact_height,
+                                       sole_offset=config.sole_offset).speed
     return out
 
 
@@ -175,102 +168,3 @@ def humanise_scorer(joints: Any, scene_points: Any, target_mask: np.ndarray | No
     options.setdefault("contact_threshold", 0.0)
     return score(joints, scene_points, target_mask, action, ScoreConfig(**options),
                  scene=scene, fps=fps)
-
-
-# -- the `hsi score` command ------------------------------------------------------------------
-@dataclass
-class ScoreCommandConfig(ScoreConfig):
-    """configs/score.yaml: `hsi score motion=M.npz scene=SCENE target=LABEL_OR_ID action=...`."""
-
-    contact_threshold: float | None = None  # null: the scorer's own default
-    motion: str | None = None       # required
-    scene: str | None = None        # required
-    target: str | None = None       # instance id or label (one instance); null: no goal distance
-    action: str | None = None       # null: the motion's text decides the anchor frame
-    scorer: str = "proxy"
-    num_points: int = 8192
-    seed: int = 0
-    json: str | None = None         # also write the figures to this JSON file
-
-
-def resolve_target(scene: Scene, target: str) -> int:
-    """The instance id that `target` names: an integer id, or a label with exactly one
-    instance."""
-    text = str(target).strip()
-    if re.fullmatch(r"-?\d+", text):
-        ids = [i.id for i in scene.instances]
-        if int(text) not in ids:
-            raise ValueError(f"target={text}: scene {scene.name!r} has no instance {text}; "
-                             f"ids: {ids}")
-        return int(text)
-    found = scene.instances_by_label(text)
-    if not found:
-        raise ValueError(f"target={text!r}: no instance with that label in scene "
-                         f"{scene.name!r}; labels: {', '.join(scene.labels)}")
-    if len(found) > 1:
-        listed = ", ".join(f"{i.id} ({i.label})" for i in found)
-        raise ValueError(f"target={text!r} is ambiguous ({len(found)} instances): pass "
-                         f"target=ID, one of {listed}")
-    return found[0].id
-
-
-def run_score(cfg: ScoreCommandConfig) -> dict[str, Any]:
-    from hsi.plugins import PluginError, get, load_scene
-    from msq.motion import Motion
-    from msq_hsi.atomic import write_atomic
-
-    try:
-        scorer = get("scorer", cfg.scorer)
-    except PluginError as err:  # a bad scorer= is a config error, reported in one line
-        raise ValueError(str(err)) from None
-    # options left null take the scorer's own default (humanise: contact_threshold 0)
-    options = {f.name: getattr(cfg, f.name) for f in fields(ScoreConfig)
-               if getattr(cfg, f.name) is not None}
-    ScoreConfig(**options)  # reject bad values before loading anything
-    motion = Motion.load(cfg.motion)
-    scene = load_scene(cfg.scene)
-    points = scene.points(cfg.num_points, seed=cfg.seed)
-    mask = None
-    if cfg.target is not None:
-        target_id = resolve_target(scene, cfg.target)
-        mask = points.instance == target_id
-        if not mask.any():
-            raise ValueError(f"target {target_id} got no points among {cfg.num_points}; "
-                             "raise num_points=")
-    action = cfg.action if cfg.action is not None else motion.text
-    figures = scorer(motion, points, mask, action, scene=scene, **options)
-    print(f"motion {cfg.motion} ({motion.num_frames} frames @ {motion.fps:g} fps), "
-          f"scene {scene.name or cfg.scene}, target {cfg.target}, anchor frame "
-          f"{anchor_frame(action, motion.num_frames)} (action {action!r}), scorer {cfg.scorer}")
-    for name, value in figures.items():
-        print(f"  {name:<24} {value:10.4f} {UNITS.get(name, '')}")
-    result = {"figures": figures, "config": asdict(cfg)}
-    if cfg.json:
-        write_atomic(cfg.json, json.dumps(result, indent=2) + "\n")
-    return result
-
-
-# free-form values (paths, "demo:living_room", sentences) that bypass hydra's override grammar;
-# `scene=` would also collide with the `scene` config group (configs/scene/)
-COMMAND_KEYS = ("motion", "scene", "target", "action", "json")
-
-
-def main(overrides: list[str]) -> dict[str, Any]:
-    """`hsi score motion=M.npz scene=SCENE [target=..] [action=..] [json=..] [option=value]`."""
-    from msq.config import ConfigError, compose
-
-    direct: dict[str, str] = {}
-    rest = []
-    for item in overrides:
-        key, eq, value = item.partition("=")
-        if eq and key.lstrip("+") in COMMAND_KEYS:
-            direct[key.lstrip("+")] = value
-        else:
-            rest.append(item)
-    cfg = compose("score", rest, ScoreCommandConfig)
-    for key, value in direct.items():
-        setattr(cfg, key, value)
-    missing = [k for k in ("motion", "scene") if not getattr(cfg, k)]
-    if missing:
-        raise ConfigError(f"hsi score needs {' and '.join(f'{k}=...' for k in missing)}")
-    return run_score(cfg)

@@ -7,7 +7,7 @@
 
 A checkpoint folder holds `model.safetensors` (float32 weights) and `config.json` (format
 "msq-eval", the `EvaluatorConfig` with the feature normalisation stats, and the text model it
-was trained with); no pickle anywhere.
+was trained with); no pickle anywhere (`msq.eval.model.save_evaluator` / `load_evaluator`).
 
 `score_set` repeats the batch-level metrics (R-precision, MM-Dist, Diversity) `repeats` times
 over fresh shuffles and reports mean and 95% half-width (`<name>_ci`); the generation itself is
@@ -17,77 +17,16 @@ the figures to `metrics.confidence_interval`.
 
 from __future__ import annotations
 
-import json
 import os
 from collections.abc import Sequence
-from dataclasses import asdict, fields
 from pathlib import Path
 
 import numpy as np
 import torch
-from safetensors import safe_open
-from safetensors.torch import save as save_safetensors
 
 from msq.eval import metrics as M
-from msq.eval.model import EvaluatorConfig, TextMotionEvaluator
-from msq_hsi.atomic import atomic_path, write_atomic
-
-CONFIG_NAME = "config.json"
-WEIGHTS_NAME = "model.safetensors"
-FORMAT = "msq-eval"
-
-
-class EvaluatorCheckpointError(ValueError):
-    """An evaluator folder whose files are unreadable or disagree with each other."""
-
-
-def save_evaluator(model: TextMotionEvaluator, directory: str | os.PathLike,
-                   extra: dict | None = None) -> Path:
-    """Weights first, then the config, so a config never names weights not written."""
-    directory = Path(directory)
-    tensors = {k: v.detach().to("cpu", torch.float32).contiguous()
-               for k, v in model.state_dict().items()}
-    with atomic_path(directory / WEIGHTS_NAME) as tmp:
-        tmp.write_bytes(save_safetensors(tensors, metadata={"format": "pt"}))
-    payload = {"format": FORMAT, "format_version": 1, "config": asdict(model.config),
-               "num_parameters": model.num_parameters(), **(extra or {})}
-    write_atomic(directory / CONFIG_NAME, json.dumps(payload, indent=1) + "\n")
-    return directory
-
-
-def load_evaluator(directory: str | os.PathLike) -> tuple[TextMotionEvaluator, dict]:
-    """The network (eval mode, CPU) and the whole config.json payload."""
-    directory = Path(directory)
-    cfg_path, w_path = directory / CONFIG_NAME, directory / WEIGHTS_NAME
-    for path in (cfg_path, w_path):
-        if not path.is_file():
-            raise FileNotFoundError(f"evaluator file not found: {path} (an evaluator folder "
-                                    f"holds {CONFIG_NAME} and {WEIGHTS_NAME}; train one with "
-                                    "python -m msq.eval.train_evaluator)")
-    try:
-        payload = json.loads(cfg_path.read_text())
-    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as err:
-        raise EvaluatorCheckpointError(f"{cfg_path}: not readable JSON ({err})") from None
-    if not isinstance(payload, dict) or payload.get("format") != FORMAT:
-        raise EvaluatorCheckpointError(f"{cfg_path}: expected \"format\": \"{FORMAT}\"")
-    raw, known = payload.get("config"), {f.name for f in fields(EvaluatorConfig)}
-    if not isinstance(raw, dict) or set(raw) - known:
-        raise EvaluatorCheckpointError(f"{cfg_path}: 'config' must be an object with keys "
-                                       f"from {sorted(known)}")
-    model = TextMotionEvaluator(EvaluatorConfig(**raw))
-    expected = model.state_dict()
-    try:
-        with safe_open(str(w_path), framework="pt", device="cpu") as fh:
-            tensors = {k: fh.get_tensor(k) for k in fh.keys()}  # noqa: SIM118 (not a dict)
-    except Exception as err:  # safetensors raises its own error types
-        raise EvaluatorCheckpointError(f"{w_path}: unreadable safetensors ({err})") from None
-    bad = sorted(set(expected) ^ set(tensors)) + sorted(
-        k for k in expected if k in tensors and tensors[k].shape != expected[k].shape)
-    if bad:
-        raise EvaluatorCheckpointError(f"{w_path} does not match {cfg_path}: tensors "
-                                       f"{bad[:5]} missing, unexpected or of the wrong shape")
-    model.load_state_dict(tensors)
-    return model.eval(), payload
+from msq.eval.model import TextMotionEvaluator, load_evaluator
+from msq.metrics import foot_skating
 
 
 def pad_features(clips: Sequence[np.ndarray]) -> tuple[np.ndarray, np.ndarray]:
@@ -117,7 +56,7 @@ class Evaluator:
         return cls(model, payload.get("text_model"))
 
     def save_pretrained(self, directory: str | os.PathLike) -> Path:
-        return save_evaluator(self.model, directory, {"text_model": self.text_model})
+        return self.model.save_pretrained(directory, {"text_model": self.text_model})
 
     @property
     def text_encoder(self):
@@ -165,8 +104,10 @@ class Evaluator:
         Keys: top1/top2/top3 and mm_dist (R-precision, batches of `batch_size` or all N when
         fewer; a caption repeated verbatim for another motion is not a competitor), diversity,
         each with `_ci`; fid against `real_feats`/`real_lengths` when given; multimodality when
-        `mm_feats (K, G, T, 263)` and `mm_lengths (K, G)` are given; foot_skating (mean GMD ratio
-        over the decoded motions) unless `skating=False`; n (motions)."""
+        `mm_feats (K, G, T, 263)` and `mm_lengths (K, G)` are given; foot_skating unless
+        `skating=False`: the mean over the decoded motions of `msq.metrics.foot_skating`'s
+        `ratio` (GMD's skating ratio: the fraction of frame steps in which a planted foot joint
+        slides faster than 0.5 m/s); n (motions)."""
         feats = np.asarray(feats, np.float32)
         lengths = np.asarray(lengths, np.int64)
         if len(texts) != len(feats) or len(lengths) != len(feats):
@@ -203,7 +144,8 @@ class Evaluator:
     def _skating(self, feats: np.ndarray, lengths: np.ndarray) -> float:
         from msq.representation import get_representation
 
-        rep = get_representation("h3d263", fps=self.model.config.fps)
-        ratios = [M.foot_skating_ratio(rep.decode(f[: int(n)]), fps=self.model.config.fps)
+        fps = self.model.config.fps
+        rep = get_representation("h3d263", fps=fps)
+        ratios = [foot_skating(rep.decode(f[: int(n)]), fps).ratio
                   for f, n in zip(feats, lengths, strict=True) if n >= 2]
         return float(np.mean(ratios)) if ratios else float("nan")

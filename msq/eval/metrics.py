@@ -1,4 +1,5 @@
-"""Generation metrics in the evaluator's embedding space, and two on joints (issue 7 section 4).
+"""Generation metrics in the evaluator's embedding space (issue 7 section 4); the ones on joints
+(MPJPE, foot skating) are msq.metrics.
 
 All functions are pure: numpy arrays in, floats (or dicts of floats) out; randomness only through
 an explicit `rng` (`np.random.Generator`) so a number can be reproduced from its seed.
@@ -15,9 +16,6 @@ Protocols (HumanML3D, Guo et al. 2022, and its evaluation script, unless said ot
   generations (HumanML3D: 10 pairs of 20), averaged over texts.
 - MotionFix retrieval (Athanasiou et al. 2024): generated-to-target and generated-to-source
   R@1/2/3 and the average rank AvgR (1 = best) in batches of 32, by cosine similarity.
-- Foot skating ratio (GMD, Karunratanakul et al. 2023): the fraction of frames in which a toe
-  (l_foot or r_foot) is on the ground in this and the next frame (height < 5 cm) while sliding
-  (horizontal speed > 0.5 m/s both in that frame and averaged over a 5-frame window).
 - 95% confidence interval over repeated runs: mean +- 1.96 std / sqrt(n), with the population std
   (ddof=0) as HumanML3D's script computes it.
 """
@@ -28,12 +26,6 @@ from collections.abc import Sequence
 
 import numpy as np
 from scipy import linalg
-from scipy.ndimage import uniform_filter1d
-
-from msq.skeleton import JOINT_INDEX
-from msq.train.metrics import mpjpe as _mpjpe
-
-TOES = (JOINT_INDEX["l_foot"], JOINT_INDEX["r_foot"])
 
 
 def _check_pairs(a: np.ndarray, b: np.ndarray, names: tuple[str, str]) -> tuple[np.ndarray,
@@ -172,42 +164,6 @@ def motionfix_retrieval(generated: np.ndarray, target: np.ndarray, source: np.nd
         out.update({f"{name}_R@{k}": float((ranks <= k).mean()) for k in ks})
         out[f"{name}_AvgR"] = float(ranks.mean())
     return out
-
-
-def foot_skating_ratio(joints: np.ndarray, fps: float = 20.0, height: float = 0.05,
-                       speed: float = 0.5, window: int = 5, up_axis: int = 2) -> float:
-    """GMD's foot skating ratio of one motion `joints (T, 22, 3)` in metres, floor at 0 along
-    `up_axis` (2 = z-up, the project's world frame; 1 for y-up HumanML3D joints).
-
-    A frame pair (t, t+1) skates when a toe is below `height` in both frames and its horizontal
-    speed exceeds `speed` (m/s) at t and in the `window`-frame moving average. Returns the
-    fraction of the T - 1 frame pairs in which either toe skates."""
-    joints = np.asarray(joints, np.float64)
-    if joints.ndim != 3 or joints.shape[1:] != (22, 3):
-        raise ValueError(f"foot_skating_ratio: joints must be (T, 22, 3), got {joints.shape}")
-    if len(joints) < 2:
-        raise ValueError("foot_skating_ratio needs at least 2 frames")
-    feet = joints[:, TOES, :]  # (T, 2, 3)
-    flat = [a for a in range(3) if a != up_axis]
-    vel = np.linalg.norm(np.diff(feet[..., flat], axis=0), axis=-1) * fps  # (T-1, 2)
-    vel_avg = uniform_filter1d(vel, size=window, axis=0, mode="constant")
-    h = feet[..., up_axis]
-    contact = (h[:-1] < height) & (h[1:] < height)
-    skating = contact & (vel > speed) & (vel_avg > speed)
-    return float(skating.any(axis=1).mean())
-
-
-def mpjpe(pred: np.ndarray, target: np.ndarray, lengths: Sequence[int] | None = None) -> float:
-    """MPJPE in millimetres of `pred`, `target` `(N, T, 22, 3)` metres (or `(T, 22, 3)`);
-    `lengths (N,)` masks padded frames (None = all frames real)."""
-    pred, target = np.asarray(pred), np.asarray(target)
-    if lengths is None:
-        return _mpjpe(pred, target)
-    if pred.ndim != 4 or len(lengths) != len(pred):
-        raise ValueError(f"mpjpe with lengths needs (N, T, 22, 3) arrays and N lengths, got "
-                         f"{pred.shape} and {len(lengths)} lengths")
-    mask = np.arange(pred.shape[1])[None, :] < np.asarray(lengths)[:, None]
-    return _mpjpe(pred, target, mask)
 
 
 def confidence_interval(values: Sequence[float]) -> tuple[float, float]:

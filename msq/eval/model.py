@@ -12,15 +12,37 @@ sentence embeddings above `filter_threshold`) is removed from the softmax, since
 true negative (the crude corpus repeats captions verbatim).
 
 The normalisation stats live in the config (and so in `config.json`), not in the weights.
+
+A checkpoint folder (`EVALUATOR_FORMAT`, files by msq.checkpoint) holds `model.safetensors`
+(float32 weights) and `config.json` (format "msq-eval": the `EvaluatorConfig` with the
+normalisation stats, plus what the trainer adds: the text model, a training summary).
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+import os
+from dataclasses import asdict, dataclass, field, fields
+from pathlib import Path
+from typing import Any
 
 import torch
 import torch.nn.functional as F
 from torch import Tensor, nn
+
+from msq.checkpoint import (
+    CONFIG_NAME,
+    FolderFormat,
+    build,
+    load_weights,
+    read_config,
+    read_section,
+    save_pretrained,
+)
+
+EVALUATOR_FORMAT = FolderFormat(
+    "msq-eval", "evaluator",
+    "an evaluator folder holds config.json and model.safetensors; train one with "
+    "python -m msq.eval.train_evaluator")
 
 
 @dataclass
@@ -96,10 +118,10 @@ class TextMotionEvaluator(nn.Module):
         self.mean.copy_(torch.as_tensor(mean, dtype=torch.float32))
         self.std.copy_(torch.as_tensor(std, dtype=torch.float32).clamp_min(self.config.std_floor))
 
-    def save_pretrained(self, directory) -> None:
-        from msq.eval.evaluator import save_evaluator  # the file format lives there
-
-        save_evaluator(self, directory)
+    def save_pretrained(self, directory: str | os.PathLike,
+                        extra: dict[str, Any] | None = None) -> Path:
+        """Write `model.safetensors`, then `config.json` (the config and `extra`, JSON)."""
+        return save_evaluator(self, directory, extra)
 
     def num_parameters(self) -> int:
         return sum(p.numel() for p in self.parameters())
@@ -152,3 +174,22 @@ def info_nce(motion: Tensor, text: Tensor, temperature: float, sentence: Tensor 
         logits = logits.masked_fill(near, float("-inf"))
     target = torch.arange(len(motion), device=motion.device)
     return 0.5 * (F.cross_entropy(logits, target) + F.cross_entropy(logits.T, target))
+
+
+def save_evaluator(model: TextMotionEvaluator, directory: str | os.PathLike,
+                   extra: dict[str, Any] | None = None) -> Path:
+    """The evaluator folder (module doc); `extra` adds top-level config.json entries."""
+    payload = {"config": asdict(model.config), "num_parameters": model.num_parameters(),
+               **(extra or {})}
+    return save_pretrained(directory, EVALUATOR_FORMAT, payload, {"model": model})
+
+
+def load_evaluator(directory: str | os.PathLike) -> tuple[TextMotionEvaluator, dict[str, Any]]:
+    """The network (eval mode, CPU) and the whole config.json payload; CheckpointError (or
+    MissingCheckpointFile) names the file and what was expected."""
+    payload = read_config(directory, EVALUATOR_FORMAT)
+    cfg_path = Path(directory) / CONFIG_NAME
+    raw = read_section(payload, "config", [f.name for f in fields(EvaluatorConfig)], cfg_path)
+    model = build(cfg_path, lambda: TextMotionEvaluator(EvaluatorConfig(**raw)))
+    load_weights(directory, "model", model, EVALUATOR_FORMAT, "the evaluator's weights")
+    return model.eval(), payload

@@ -33,6 +33,7 @@ import numpy as np
 from msq.config import ConfigError, compose
 from msq.eval import metrics as M
 from msq.eval.heldout import HeldOut, load_heldout, load_triplets, subset
+from msq.metrics import mpjpe
 from msq_hsi.atomic import write_atomic
 
 SECTIONS = ("t2m", "control", "inpaint", "edit")
@@ -203,7 +204,7 @@ def t2m_section(gen, ev, held: HeldOut, cfg: TasksEvalConfig) -> dict[str, Any]:
                            real_lengths=real_lengths, repeats=cfg.repeats, seed=cfg.seed + r,
                            mm_feats=mm_feats.reshape(k, cfg.mm_gens, *mm_feats.shape[1:]),
                            mm_lengths=mm_lengths.reshape(k, cfg.mm_gens))
-        row["mpjpe_mm"] = float(np.mean([M.mpjpe(rep.decode(f), g)
+        row["mpjpe_mm"] = float(np.mean([mpjpe(rep.decode(f), g)
                                          for f, g in zip(out, gt, strict=True)]))
         runs.append(row)
     bar.close()

@@ -1,11 +1,13 @@
 """Train the text-motion evaluator: `python -m msq.eval.train_evaluator data=DIR heldout=DIR out=DIR
 steps=N threads=1 max_minutes=15`.
 
-nanoGPT-style, top to bottom: config -> data (Motion NPZ folders whose `text` holds captions,
-one a line, the first canonical; h3d263 at 20 fps; captions embedded once by the frozen
-TextEncoder) -> model -> AdamW, warm-up + cosine lr -> loop (symmetric InfoNCE, clipping, CSV log,
-held-out R-precision, exact-resume checkpoints) -> `out/` holds the evaluator to ship
-(`model.safetensors` + `config.json` with the normalisation stats) and `metrics.csv`.
+config -> data (Motion NPZ folders whose `text` holds captions, one a line, the first
+canonical; h3d263 at 20 fps; captions embedded once by the frozen TextEncoder) -> model -> AdamW
+-> `msq.train.loop.run_loop` (warm-up + cosine lr, symmetric InfoNCE, clipping, CSV log with
+the held-out R-precision, exact-resume checkpoints, Ctrl-C and budget stops). `out/` itself
+holds the evaluator to ship (`model.safetensors` + `config.json` with the normalisation stats),
+written only when the run completed its `steps` (before that: `out/latest/`), beside
+`metrics.csv` and `curves.png`.
 
 Each step draws its batch from the (seed, epoch) permutation of the motions and its crops and
 captions from a generator seeded by (seed, step), so resume is exact: the data a step sees is a
@@ -16,8 +18,6 @@ pure function of the step. The resume checkpoint (weights, AdamW state, RNG, ste
 
 from __future__ import annotations
 
-import json
-import math
 import sys
 import time
 from dataclasses import asdict, dataclass, field
@@ -25,14 +25,13 @@ from pathlib import Path
 
 import numpy as np
 import torch
-from torch import nn
 
 from msq.config import compose
 from msq.eval import metrics as M
-from msq.eval.evaluator import pad_features, save_evaluator
+from msq.eval.evaluator import pad_features
 from msq.eval.model import EvaluatorConfig, TextMotionEvaluator
 from msq.train import data as D
-from msq.train.train_tokenizer import load_checkpoint, save_checkpoint
+from msq.train import loop as L
 
 
 @dataclass
@@ -60,7 +59,9 @@ class EvalTrainConfig:
     eval_repeats: int = 5             # shuffles of the held-out R-precision
     save_every: int = 200
     max_minutes: float = 0.0          # wall budget from the start; stop and save after it
+    stop_at: int = 0                  # stop (and save) after this step; 0 = steps
     resume: bool = True
+    progress: bool = True             # tqdm bar (else a printed line per logged step)
     model: EvaluatorConfig = field(default_factory=EvaluatorConfig)
 
 
@@ -110,14 +111,6 @@ def make_batch(data: CaptionedSet, items: np.ndarray, max_frames: int,
     return torch.from_numpy(feats), torch.from_numpy(lengths), data.sentences[sent]
 
 
-def lr_at(cfg: EvalTrainConfig, step: int) -> float:
-    """Linear warm-up to `lr`, then cosine down to `min_lr` at `steps`."""
-    if step < cfg.warmup:
-        return cfg.lr * (step + 1) / cfg.warmup
-    frac = min(1.0, (step - cfg.warmup) / max(1, cfg.steps - cfg.warmup))
-    return cfg.min_lr + 0.5 * (cfg.lr - cfg.min_lr) * (1.0 + math.cos(math.pi * frac))
-
-
 @torch.no_grad()
 def heldout_scores(model: TextMotionEvaluator, data: CaptionedSet, max_frames: int,
                    repeats: int, seed: int = 0) -> dict[str, float]:
@@ -139,12 +132,13 @@ def heldout_scores(model: TextMotionEvaluator, data: CaptionedSet, max_frames: i
 
 
 def train(cfg: EvalTrainConfig) -> Path:
+    """Train (or resume) the evaluator; returns the exported folder (`out` when complete)."""
     t_start = time.perf_counter()
+    L.check_settings(cfg)
     if cfg.threads:
         torch.set_num_threads(cfg.threads)
     torch.manual_seed(cfg.seed)
     out = Path(cfg.out)
-    ckpt = Path(cfg.ckpt) if cfg.ckpt else out / "ckpt"
 
     from msq.text import TextEncoder
 
@@ -158,70 +152,38 @@ def train(cfg: EvalTrainConfig) -> Path:
     model.train()
     opt = torch.optim.AdamW(model.parameters(), lr=cfg.lr, weight_decay=cfg.weight_decay,
                             foreach=False)
-    step, spent_before = 0, 0.0
-    if cfg.resume and (ckpt / "state.json").is_file():
-        state = load_checkpoint(ckpt, model, opt, None)
-        step, spent_before = int(state["step"]), float(state.get("elapsed_s", 0.0))
     n = len(train_set.clips)
     bs = min(cfg.batch_size, n)
-    per_epoch = n // bs
-    out.mkdir(parents=True, exist_ok=True)
-    csv = out / "metrics.csv"
-    if step == 0 or not csv.is_file():
-        csv.write_text("step,lr,loss,elapsed_s,val_top1,val_top2,val_top3,val_mm_dist\n")
-    print(f"msq.eval.train_evaluator: {model.num_parameters()} parameters, {n} train motions "
-          f"({len(train_set.texts)} captions), {len(held.clips) if held else 0} held-out, "
-          f"batch {bs}; from step {step}", flush=True)
+    per_epoch = L.batches_per_epoch(n, bs, 1, "motions")
 
-    def elapsed() -> float:
-        return spent_before + time.perf_counter() - t_start
+    def batches(epoch: int, skip: int, rank: int, world: int):
+        order = np.random.default_rng([cfg.seed, epoch]).permutation(n)
+        for b in range(skip, per_epoch):
+            gen = np.random.default_rng([cfg.seed, 1_000_000 + epoch * per_epoch + b])
+            yield make_batch(train_set, order[b * bs:(b + 1) * bs], cfg.max_frames, gen)
 
-    def save(val: dict[str, float] | None) -> None:
-        save_checkpoint(ckpt, model, opt, None, step,
-                        {"elapsed_s": elapsed(), "config": json.loads(json.dumps(
-                            asdict(cfg), default=str))})
-        extra = {"text_model": cfg.text_model, "trained": {
-            "data": cfg.data, "heldout": cfg.heldout, "steps": step,
-            "elapsed_s": round(elapsed(), 1), "train_motions": n, "heldout_scores": val}}
-        save_evaluator(model, out, extra)
+    def evaluate() -> dict[str, float]:
+        scores = heldout_scores(model, held, cfg.max_frames, cfg.eval_repeats)
+        return {f"val_{k}": v for k, v in scores.items()}
 
-    val: dict[str, float] | None = None
-    while step < cfg.steps:
-        order = np.random.default_rng([cfg.seed, step // per_epoch]).permutation(n)
-        b = step % per_epoch
-        gen = np.random.default_rng([cfg.seed, 1_000_000 + step])
-        feats, lengths, sent = make_batch(train_set, order[b * bs:(b + 1) * bs],
-                                          cfg.max_frames, gen)
-        lr = lr_at(cfg, step)
-        for g in opt.param_groups:
-            g["lr"] = lr
-        loss = model(feats, lengths, sent)
-        loss_value = float(loss.detach())
-        opt.zero_grad(set_to_none=True)
-        loss.backward()
-        if cfg.grad_clip > 0:
-            nn.utils.clip_grad_norm_(model.parameters(), cfg.grad_clip)
-        opt.step()
-        step += 1
-        budget_hit = cfg.max_minutes > 0 and elapsed() > cfg.max_minutes * 60
-        last = step >= cfg.steps or budget_hit
-        if step % cfg.log_every == 0 or last:
-            cols = ["", "", "", ""]
-            if held is not None and cfg.eval_every and (step % cfg.eval_every == 0 or last):
-                val = heldout_scores(model, held, cfg.max_frames, cfg.eval_repeats)
-                cols = [f"{val[k]:.4f}" for k in ("top1", "top2", "top3", "mm_dist")]
-            with csv.open("a") as fh:
-                fh.write(f"{step},{lr:.3e},{loss_value:.5f},{elapsed():.1f},"
-                         + ",".join(cols) + "\n")
-            print(f"step {step} loss {loss_value:.4f} {elapsed():.0f}s"
-                  + (f" val top1 {cols[0]} top3 {cols[2]}" if cols[0] else ""), flush=True)
-        if step % cfg.save_every == 0 or last:
-            save(val)
-        if budget_hit:
-            break
-    if not (out / "model.safetensors").is_file():
-        save(val)
-    return out
+    def export(folder: Path, progress: L.Progress) -> None:
+        scores = {k.removeprefix("val_"): v for k, v in progress.evaluated.items()} or None
+        model.save_pretrained(folder, {"text_model": cfg.text_model, "trained": {
+            "data": cfg.data, "heldout": cfg.heldout, "steps": progress.step,
+            "elapsed_s": round(progress.elapsed_s, 1), "train_motions": n,
+            "heldout_scores": scores}})
+
+    hooks = L.LoopHooks(
+        batches=batches, per_epoch=per_epoch, loss=lambda b: {"loss": model(*b)},
+        export=export, unit="motions", count=lambda b: len(b[0]),
+        evaluate=evaluate if held is not None else None,
+        val_columns=("val_top1", "val_top2", "val_top3", "val_mm_dist"),
+        summary=f"{model.num_parameters()} parameters, {n} train motions "
+                f"({len(train_set.texts)} captions), {len(held.clips) if held else 0} "
+                f"held-out, batch {bs}")
+    paths = L.RunPaths.under(out, ckpt=cfg.ckpt, final=out)
+    return L.run_loop(cfg, "msq.eval.train_evaluator", model, opt, hooks, paths=paths,
+                      clock_start=t_start).export
 
 
 def train_config(overrides: list[str]) -> EvalTrainConfig:

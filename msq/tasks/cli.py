@@ -18,7 +18,6 @@ from msq.tasks.common import TaskError
 if TYPE_CHECKING:
     from msq.transformer_io import Generator
 
-TEXT_KEYS = ("text",)
 C = TypeVar("C", bound="SamplingConfig")
 
 
@@ -82,23 +81,10 @@ def parse(name: str, overrides: Sequence[str], schema: type[C]) -> C:
     from omegaconf.errors import MissingMandatoryValue
 
     try:
-        return compose(name, quote_texts(overrides), schema)
+        return compose(name, list(overrides), schema)
     except MissingMandatoryValue as err:
         key = getattr(err, "key", None) or str(err).rsplit(":", 1)[-1].strip()
         raise ConfigError(f"{name}: missing {key}= (see configs/{name}.yaml)") from None
-
-
-def quote_texts(overrides: Sequence[str]) -> list[str]:
-    """Quote free-text values (commas, apostrophes) so hydra's override grammar takes them
-    verbatim."""
-    out = []
-    for o in overrides:
-        key, sep, value = o.partition("=")
-        if sep and key in TEXT_KEYS and not (value[:1] in "\"'" and value[-1:] == value[:1]
-                                             and len(value) > 1):
-            o = f'{key}="' + value.replace('"', '\\"') + '"'
-        out.append(o)
-    return out
 
 
 def _check_outputs(out: str, video: str | None, num: int = 1) -> list[tuple[Path, Path | None]]:

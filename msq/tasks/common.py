@@ -9,9 +9,9 @@ ids are per scale `(B, n_s_max)` LongTensors padded with -1, as `MSQTokenizer.en
 from __future__ import annotations
 
 import os
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from functools import lru_cache
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING, Any, Protocol
 
 import numpy as np
 import torch
@@ -27,6 +27,14 @@ if TYPE_CHECKING:
 
 class TaskError(ValueError):
     """Input a generation task cannot take (empty text, bad length, bad mask, wrong bundle)."""
+
+
+class FrameHook(Protocol):
+    """The tasks' side of the sampler's redraw seat: sees the finished motions of a batch (as
+    the task would return them) and the round, returns per motion a bool `(T,)` of frames to
+    draw again (None or all False: keep it), or None to accept every motion."""
+
+    def __call__(self, motions: list[Motion], round: int) -> list[np.ndarray | None] | None: ...
 
 
 @lru_cache(maxsize=2)
@@ -138,3 +146,45 @@ def path_str(path: str | os.PathLike | None) -> str | None:
 def ids_lists(ids: Sequence[Tensor], b: int = 0) -> list[list[int]]:
     """Sample b's real ids per scale as JSON-friendly lists (for `Motion.meta["ids"]`)."""
     return [i[b][i[b] >= 0].tolist() for i in ids]
+
+
+def frames_to_tokens(frame_mask: np.ndarray, counts: Sequence[int], frames: int,
+                     margin: int = 1) -> list[np.ndarray]:
+    """Bool frames `(T,)` -> per scale bool `(n_s,)`: the tokens whose span of the window
+    overlaps a flagged frame, grown by `margin` tokens each side. Token k of n_s covers frames
+    [k T / n_s, (k + 1) T / n_s) (the layout of `msq.transformer`: equal spans per scale)."""
+    flagged = np.flatnonzero(np.asarray(frame_mask, bool)[:frames])
+    out = []
+    for n in counts:
+        mask = np.zeros(int(n), dtype=bool)
+        if len(flagged):
+            k = np.unique(np.minimum((flagged * int(n)) // frames, int(n) - 1))
+            for d in range(-margin, margin + 1):
+                mask[np.clip(k + d, 0, int(n) - 1)] = True
+        out.append(mask)
+    return out
+
+
+def frame_redraw(hook: FrameHook, decode: Callable[[list[Tensor]], list[Motion]],
+                 counts: Tensor, frames: int | Sequence[int], keep_scales: Sequence[int] = ()
+                 ) -> Callable[[list[Tensor], int], list[Tensor] | None]:
+    """A `msq.sampling.RedrawHook` from a frame-level `hook`: decode the ids with the task's
+    `decode`, ask the hook, turn its frames into tokens (`frames_to_tokens`) of every scale but
+    `keep_scales` (e.g. a trajectory's fixed pelvis scale). `counts` `(B, S)` token counts,
+    `frames` the window length of every sample (or one per sample)."""
+    per = [int(frames)] * len(counts) if isinstance(frames, int) else [int(f) for f in frames]
+
+    def redraw(ids: list[Tensor], round_: int) -> list[Tensor] | None:
+        asked = hook(decode(ids), round_)
+        if asked is None:
+            return None
+        masks = [torch.zeros_like(i, dtype=torch.bool) for i in ids]
+        for b, frame_mask in enumerate(asked):
+            if frame_mask is None or not np.asarray(frame_mask).any():
+                continue
+            for s, m in enumerate(frames_to_tokens(frame_mask, counts[b].tolist(), per[b])):
+                if s not in keep_scales:
+                    masks[s][b, : len(m)] = torch.from_numpy(m)
+        return masks if any(bool(m.any()) for m in masks) else None
+
+    return redraw

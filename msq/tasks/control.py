@@ -17,7 +17,17 @@ Heading (`heading=`): "travel" (default) turns the root to face the direction of
 (horizontal velocity, held while the pelvis moves slower than `HEADING_MIN_SPEED_MS`, smoothed
 over `HEADING_SMOOTH_FRAMES`), the way people walk, so the fixed pelvis tokens describe a motion
 like those the tokenizer was trained on; "none" keeps root rotation 0 throughout (a body that
-slides sideways round a curve) and leaves where it faces to the other scales.
+slides sideways round a curve) and leaves where it faces to the other scales; an array `(T,)`
+of yaw angles (radians about +z, 0 facing +y, counter-clockwise: the scene convention) asks for
+that facing at every frame (a planner that turns the body to sit down, backwards, on a seat).
+With an explicit heading the canonical frame turns the first asked yaw onto +y.
+
+Batches and the redraw seat (`control_batch`): `num` samples of the same trajectory and text
+are drawn together (one seed, different draws per row). `redraw_frames` is a `FrameHook`: it
+sees the finished motions (in the asked frame, as they would be returned) and may flag frames to
+draw again; the tokens of scales 2.. over those frames (one token of margin) are re-masked and
+sampled again with everything else fixed (`msq.sampling`'s redraw seat), `redraw_rounds` times
+at most.
 
 Root (`root=`): the decoder reads all scales, and the generated scales 2-6 move the decoded root
 too, so the pelvis drifts from the fixed scale-1 tokens (the task table, 450 held-out windows,
@@ -43,11 +53,13 @@ from msq.representation.h3d263 import root_channels
 from msq.rotation import qrot, qyaw
 from msq.sampling import sample
 from msq.tasks.common import (
+    FrameHook,
     TaskError,
     check_bundle,
     check_frames,
     decode_features,
     encode_ids,
+    frame_redraw,
     ids_lists,
     text_condition,
     text_or_empty,
@@ -88,10 +100,28 @@ def check_trajectory(traj: Any, fps: float, where: str = "trajectory") -> np.nda
     return arr
 
 
-def canonical_transform(traj: np.ndarray) -> tuple[np.ndarray, float]:
+def check_heading(heading: Any, frames: int) -> str | np.ndarray:
+    """"travel", "none", or yaw angles `(T,)` (radians, finite) for the T trajectory frames."""
+    if isinstance(heading, str):
+        if heading not in HEADINGS:
+            raise TaskError(f"heading={heading!r}: expected one of {list(HEADINGS)} or an array "
+                            "of yaw angles")
+        return heading
+    arr = np.asarray(heading, dtype=np.float64)
+    if arr.shape != (frames,) or not np.isfinite(arr).all():
+        raise TaskError(f"heading: expected {frames} finite yaw angles (radians, one per "
+                        f"trajectory frame), got shape {arr.shape}")
+    return arr
+
+
+def canonical_transform(traj: np.ndarray, heading: str | np.ndarray = "travel"
+                        ) -> tuple[np.ndarray, float]:
     """`(T, 3)` z-up trajectory -> (xy origin (3,), yaw angle) such that
-    `rotate_z(traj - origin, yaw)` starts at the origin heading +y."""
+    `rotate_z(traj - origin, yaw)` starts at the origin heading +y (with explicit yaw angles:
+    facing +y)."""
     origin = np.array([traj[0, 0], traj[0, 1], 0.0])
+    if not isinstance(heading, str):
+        return origin, float(-heading[0])
     d = traj[:, :2] - traj[0, :2]
     far = np.flatnonzero(np.linalg.norm(d, axis=1) > HEADING_MIN_M)
     if not len(far):
@@ -131,83 +161,123 @@ def travel_facing(p_yup: np.ndarray, fps: float) -> np.ndarray:
     return qyaw(-full)
 
 
+def given_facing(yaw_canon: np.ndarray) -> np.ndarray:
+    """Canonical yaw angles `(T,)` (z-up, 0 = +y) -> facing quaternions `(T + 1, 4)` as
+    `travel_facing` gives them (the extra last frame holds the last yaw). The z-up yaw equals
+    the y-up angle from +z towards +x that `travel_facing` measures (x_yup = -x_zup,
+    z_yup = y_zup), so only the unwrapping and the zero start are needed."""
+    full = np.unwrap(np.concatenate([yaw_canon, yaw_canon[-1:]]))
+    return qyaw(-(full - full[0]))
+
+
 def trajectory_features(traj_canon: np.ndarray, mean: np.ndarray, frames: int,
-                        heading: str = "travel", fps: float = 20.0) -> np.ndarray:
+                        heading: str | np.ndarray = "travel", fps: float = 20.0) -> np.ndarray:
     """Canonical z-up pelvis trajectory `(T, 3)` -> raw h3d263 features `(frames, 263)`: pelvis
     channels from the trajectory on the first T frames (the root turned as `heading` says, see
     the module doc), the mean everywhere else. The channels follow h3d263's own formulas
     (`features_from_positions`), so decoding gives the trajectory back."""
-    if heading not in HEADINGS:
-        raise TaskError(f"heading={heading!r}: expected one of {list(HEADINGS)}")
+    heading = check_heading(heading, len(traj_canon))
     t = len(traj_canon)
     p = zup_to_yup(traj_canon)
     p = np.concatenate([p, p[-1:] + (p[-1:] - p[-2:-1])])   # one more point for the last velocity
     vel = np.diff(p, axis=0)                                  # (T, 3) y-up world
-    rot = travel_facing(p, fps) if heading == "travel" else qyaw(np.zeros(len(p)))
+    if isinstance(heading, str):
+        rot = travel_facing(p, fps) if heading == "travel" else qyaw(np.zeros(len(p)))
+    else:
+        rot = given_facing(heading)
     feats = np.tile(np.asarray(mean, dtype=np.float64), (frames, 1))
     feats[:t, 0:4] = root_channels(p, rot)
     feats[:t, 193:196] = qrot(rot[:-1], vel)
     return feats.astype(np.float32)
 
 
-def control(gen: Generator, trajectory: Any, text: str | None = None, *,
-            length: int | None = None, steps: int = 5, temperature: float = 1.0,
-            top_k: int | None = None, cfg_scale: float = 1.0, seed: int | None = 0,
-            precision: str = "fp32", heading: str = "travel", root: str = "trajectory"
-            ) -> tuple[Motion, float]:
-    """Generate a motion whose pelvis follows `trajectory` `(T, 3)` (metres, z-up, tokenizer
-    fps). `length` frames >= T (None = T). Returns (Motion in the asked frame, mean pelvis
-    error in cm over the T asked frames); `meta["generated_pelvis_error_cm"]` is the error of
-    the root the tokens alone decode to. See the module doc for the alignment, `heading` and
-    `root`."""
+def control_batch(gen: Generator, trajectory: Any, text: str | None = None, *, num: int = 1,
+                  length: int | None = None, steps: int = 5, temperature: float = 1.0,
+                  top_k: int | None = None, cfg_scale: float = 1.0, seed: int | None = 0,
+                  precision: str = "fp32", heading: Any = "travel", root: str = "trajectory",
+                  redraw_frames: FrameHook | None = None, redraw_rounds: int = 1
+                  ) -> list[Motion]:
+    """`num` motions whose pelvis follows `trajectory` `(T, 3)` (metres, z-up, tokenizer fps),
+    in the asked frame; each motion's meta has `pelvis_error_cm` (mean over the T asked frames)
+    and `generated_pelvis_error_cm` (the root the tokens alone decode to). `length` frames >= T
+    (None = T). See the module doc for the alignment, `heading`, `root` and the redraw seat."""
     check_bundle(gen)
     if root not in ROOTS:
         raise TaskError(f"root={root!r}: expected one of {list(ROOTS)}")
     if gen.tokenizer.config.representation != "h3d263":
         raise TaskError("trajectory control needs an h3d263 tokenizer, got "
                         f"{gen.tokenizer.config.representation!r}")
+    if int(num) < 1:
+        raise TaskError(f"num={num}: expected at least one sample")
     traj = check_trajectory(trajectory, gen.tokenizer.fps)
     t = len(traj)
+    heading = check_heading(heading, t)
     frames = check_frames(gen, t if length is None else length, "trajectory length" if
                           length is None else "length")
     if frames < t:
         raise TaskError(f"length={frames} is shorter than the trajectory ({t} frames)")
-    origin, yaw = canonical_transform(traj)
+    origin, yaw = canonical_transform(traj, heading)
     canon = rotate_z(traj - origin, yaw)
+    if not isinstance(heading, str):
+        heading = heading + yaw
     feats = trajectory_features(canon, gen.tokenizer.feature_mean.cpu().numpy(), frames, heading,
                                 gen.tokenizer.fps)
-    traj_ids = encode_ids(gen, feats)
+    traj_ids = [i.expand(int(num), -1).clone() for i in encode_ids(gen, feats)]
     text = text_or_empty(text)
-    cond = text_condition(gen, [text])[0] if text is not None else None
+    cond = text_condition(gen, [text] * int(num))[0] if text is not None else None
     fixed_mask = [torch.zeros_like(i, dtype=torch.bool) for i in traj_ids]
     fixed_mask[0] = traj_ids[0] >= 0
-    ids = sample(gen.transformer, cond, token_counts(gen, [frames]), steps,
-                 temperature=temperature, top_k=top_k, cfg_scale=cfg_scale, seed=seed,
-                 fixed_ids=traj_ids, fixed_mask=fixed_mask, precision=precision)
-    ids = [i.cpu() for i in ids]
-    out = decode_features(gen, ids, [frames])[0].numpy()
+    counts = token_counts(gen, [frames] * int(num))
     rep = gen.tokenizer.representation
+    ground = list(rep.integrated_channels)
 
-    def pelvis_error_cm(features: np.ndarray) -> tuple[np.ndarray, float]:
-        joints = rotate_z(rep.decode(features), -yaw) + origin
-        return joints, float(np.linalg.norm(joints[:t, 0] - traj, axis=1).mean() * 100.0)
+    def finish(ids: list[torch.Tensor]) -> list[tuple[np.ndarray, float, float]]:
+        """ids -> per sample (joints in the asked frame, error cm, tokens-alone error cm)."""
+        out = []
+        for f in decode_features(gen, [i.cpu() for i in ids], [frames] * len(ids[0])):
+            f = f.numpy()
+            joints = rotate_z(rep.decode(f), -yaw) + origin
+            generated = float(np.linalg.norm(joints[:t, 0] - traj, axis=1).mean() * 100.0)
+            err = generated
+            if root == "trajectory":  # the asked heading and ground path, the generated pose
+                # the channels decode integrates (yaw and xz velocity), not the height
+                # (channel 3): h3d263 stores the other joints' heights absolutely, so a new
+                # pelvis height alone would stretch the body
+                f[:t, ground] = feats[:t, ground]
+                joints = rotate_z(rep.decode(f), -yaw) + origin
+                err = float(np.linalg.norm(joints[:t, 0] - traj, axis=1).mean() * 100.0)
+            out.append((joints.astype(np.float32), err, generated))
+        return out
 
-    joints, generated_cm = pelvis_error_cm(out)
-    err_cm = generated_cm
-    if root == "trajectory":  # the asked heading and ground path, the generated pose and height
-        # the channels decode integrates (yaw and xz velocity), not the height (channel 3):
-        # h3d263 stores the other joints' heights absolutely, so a new pelvis height alone
-        # would stretch the body
-        ground = list(rep.integrated_channels)
-        out[:t, ground] = feats[:t, ground]
-        joints, err_cm = pelvis_error_cm(out)
-    meta = {"task": "control", "trajectory_frames": t, "pelvis_error_cm": err_cm,
-            "generated_pelvis_error_cm": generated_cm,
-            "yaw": yaw, "origin": origin.tolist(), "steps": steps, "seed": seed,
-            "heading": heading, "root": root,
+    hook = None
+    if redraw_frames is not None:
+        def as_motions(ids: list[torch.Tensor]) -> list[Motion]:
+            return [Motion(joints=j, fps=gen.tokenizer.fps, text=text or "")
+                    for j, _, _ in finish(ids)]
+
+        hook = frame_redraw(redraw_frames, as_motions, counts, frames, keep_scales=(0,))
+    ids = sample(gen.transformer, cond, counts, steps, temperature=temperature, top_k=top_k,
+                 cfg_scale=cfg_scale, seed=seed, fixed_ids=traj_ids, fixed_mask=fixed_mask,
+                 precision=precision, redraw=hook, redraw_rounds=redraw_rounds)
+    ids = [i.cpu() for i in ids]
+    meta = {"task": "control", "trajectory_frames": t, "yaw": yaw, "origin": origin.tolist(),
+            "steps": steps, "seed": seed, "cfg_scale": cfg_scale, "precision": precision,
+            "heading": heading if isinstance(heading, str) else "given", "root": root,
             "scale1_ids": traj_ids[0][0].tolist()}
-    meta["ids"] = ids_lists(ids)
-    motion = Motion(joints=joints.astype(np.float32), fps=gen.tokenizer.fps, text=text or "",
-                    meta=meta)
-    return motion, err_cm
+    return [Motion(joints=joints, fps=gen.tokenizer.fps, text=text or "",
+                   meta=dict(meta, pelvis_error_cm=err, generated_pelvis_error_cm=generated,
+                             sample=b, ids=ids_lists(ids, b)))
+            for b, (joints, err, generated) in enumerate(finish(ids))]
 
+
+def control(gen: Generator, trajectory: Any, text: str | None = None, *,
+            length: int | None = None, steps: int = 5, temperature: float = 1.0,
+            top_k: int | None = None, cfg_scale: float = 1.0, seed: int | None = 0,
+            precision: str = "fp32", heading: Any = "travel", root: str = "trajectory"
+            ) -> tuple[Motion, float]:
+    """One motion whose pelvis follows `trajectory` (`control_batch` with num=1): returns
+    (Motion in the asked frame, mean pelvis error in cm over the T asked frames)."""
+    motion = control_batch(gen, trajectory, text, num=1, length=length, steps=steps,
+                           temperature=temperature, top_k=top_k, cfg_scale=cfg_scale,
+                           seed=seed, precision=precision, heading=heading, root=root)[0]
+    return motion, float(motion.meta["pelvis_error_cm"])

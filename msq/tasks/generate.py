@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from collections.abc import Sequence
+from dataclasses import fields, replace
 from typing import TYPE_CHECKING
 
 import torch
@@ -11,17 +12,20 @@ from torch import Tensor
 from msq.motion import Motion
 from msq.sampling import sample
 from msq.tasks.common import (
+    FrameHook,
     TaskError,
     as_texts,
     check_bundle,
     check_frames,
     decode_features,
+    frame_redraw,
     ids_lists,
     max_frames,
     text_condition,
     to_motion,
     token_counts,
 )
+from msq.transformer import Condition
 
 if TYPE_CHECKING:
     from msq.transformer_io import Generator
@@ -53,38 +57,88 @@ def resolve_lengths(gen: Generator, n: int, lengths: int | Sequence[int] | None,
     return [check_frames(gen, f) for f in frames]
 
 
+def with_condition(text_cond: Condition, extra: Condition | None) -> Condition:
+    """The text condition with every field that `extra` sets (scene tokens, a source motion)
+    added; `extra` may not set the text fields, which come from the texts."""
+    if extra is None:
+        return text_cond
+    if not isinstance(extra, Condition):
+        raise TaskError(f"condition: expected a msq.transformer.Condition, got "
+                        f"{type(extra).__name__}")
+    taken = [f.name for f in fields(Condition) if f.name in ("text", "words", "words_mask")
+             and getattr(extra, f.name) is not None]
+    if taken:
+        raise TaskError(f"condition sets {taken}: the text condition comes from the texts; "
+                        "pass scene / source fields only")
+    batch = text_cond.batch_size
+    added = {f.name: getattr(extra, f.name) for f in fields(Condition)
+             if getattr(extra, f.name) is not None}
+    if extra.batch_size is not None and extra.batch_size != batch:
+        raise TaskError(f"condition is for {extra.batch_size} samples, the texts for {batch}")
+    return replace(text_cond, **added)
+
+
 def generate_ids(gen: Generator, texts: str | Sequence[str],
                  lengths: int | Sequence[int] | None = None, *, steps: int = 5,
                  temperature: float = 1.0, top_k: int | None = None, cfg_scale: float = 1.0,
-                 seed: int | None = 0, length_mode: str = "mode", precision: str = "fp32"
+                 seed: int | None = 0, length_mode: str = "mode", precision: str = "fp32",
+                 condition: Condition | None = None, redraw=None, redraw_rounds: int = 1
                  ) -> tuple[list[Tensor], list[int]]:
-    """Texts -> (ids per scale (B, n_s_max), frames per sample)."""
+    """Texts -> (ids per scale (B, n_s_max), frames per sample). `condition`: extra condition
+    inputs beside the text (scene tokens, ...; `with_condition`); `redraw`: a
+    `msq.sampling.RedrawHook`, or a callable of the frame count list returning one (how
+    `generate` passes a frame-level hook once the lengths are known)."""
     check_bundle(gen)
     items = as_texts(texts)
     cond, sentence = text_condition(gen, items)
+    cond = with_condition(cond, condition)
     frames = resolve_lengths(gen, len(items), lengths, sentence, length_mode, seed)
-    ids = sample(gen.transformer, cond, token_counts(gen, frames), steps,
+    counts = token_counts(gen, frames)
+    if callable(getattr(redraw, "for_frames", None)):
+        redraw = redraw.for_frames(counts, frames)
+    ids = sample(gen.transformer, cond, counts, steps,
                  temperature=temperature, top_k=top_k, cfg_scale=cfg_scale, seed=seed,
-                 precision=precision)
+                 precision=precision, redraw=redraw, redraw_rounds=redraw_rounds)
     return [i.cpu() for i in ids], frames
+
+
+class _FrameRedraw:
+    """Defers building the token-level redraw hook until the frame counts are known."""
+
+    def __init__(self, gen: Generator, hook: FrameHook, texts: list[str]) -> None:
+        self.gen, self.hook, self.texts = gen, hook, texts
+
+    def for_frames(self, counts: Tensor, frames: list[int]):
+        def decode(ids: list[Tensor]) -> list[Motion]:
+            feats = decode_features(self.gen, ids, frames)
+            return [to_motion(self.gen, f, t, {}) for f, t in zip(feats, self.texts,
+                                                                  strict=True)]
+
+        return frame_redraw(self.hook, decode, counts, frames)
 
 
 def generate(gen: Generator, texts: str | Sequence[str],
              lengths: int | Sequence[int] | None = None, *, steps: int = 5,
              temperature: float = 1.0, top_k: int | None = None, cfg_scale: float = 1.0,
-             seed: int | None = 0, length_mode: str = "mode", precision: str = "fp32"
-             ) -> list[Motion]:
+             seed: int | None = 0, length_mode: str = "mode", precision: str = "fp32",
+             condition: Condition | None = None, redraw_frames: FrameHook | None = None,
+             redraw_rounds: int = 1) -> list[Motion]:
     """Texts (one or a list) -> one Motion per text at the tokenizer's frame rate (20 fps for
     h3d263), in the representation's canonical frame (h3d263: starts at the origin, facing +y).
 
     lengths: frames per text (an int for all); None = the bundle's length estimator
     (`length_mode` "mode" or "sample"). precision: "fp32" | "bf16" (msq.sampling.sample).
-    Each motion's ids per scale are in `meta["ids"]`.
+    Each motion's ids per scale are in `meta["ids"]`. `condition`: extra condition inputs
+    (`with_condition`); `redraw_frames`: a `msq.tasks.common.FrameHook` that may flag frames
+    of the finished motions to draw again (`redraw_rounds` times at most).
     """
     items = as_texts(texts)
+    redraw = _FrameRedraw(gen, redraw_frames, items) if redraw_frames is not None else None
     ids, frames = generate_ids(gen, items, lengths, steps=steps, temperature=temperature,
                                top_k=top_k, cfg_scale=cfg_scale, seed=seed,
-                               length_mode=length_mode, precision=precision)
+                               length_mode=length_mode, precision=precision,
+                               condition=condition, redraw=redraw,
+                               redraw_rounds=redraw_rounds)
     feats = decode_features(gen, ids, frames)
     meta = {"task": "generate", "steps": steps, "temperature": temperature, "top_k": top_k,
             "cfg_scale": cfg_scale, "seed": seed, "precision": precision}

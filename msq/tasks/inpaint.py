@@ -27,6 +27,7 @@ import numpy as np
 import torch
 from torch import Tensor
 
+from msq.metrics import mpjpe
 from msq.motion import Motion
 from msq.sampling import sample
 from msq.scales import body_mask
@@ -43,7 +44,6 @@ from msq.tasks.common import (
     text_or_empty,
     token_counts,
 )
-from msq.train.metrics import mpjpe
 
 if TYPE_CHECKING:
     from msq.transformer_io import Generator

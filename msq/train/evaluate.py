@@ -2,7 +2,7 @@
 held-out report behind the checkpoint cards (`python -m msq.train.evaluate checkpoint=DIR`).
 
 MPJPE is in mm between the joints decoded from the input features and from their reconstruction
-(msq.train.metrics); for h3d263 both are on the canonical body, starting at the origin.
+(msq.metrics.mpjpe); for h3d263 both are on the canonical body, starting at the origin.
 """
 
 from __future__ import annotations
@@ -14,8 +14,9 @@ from pathlib import Path
 
 import torch
 
+from msq.metrics import mpjpe
 from msq.train import data as D
-from msq.train.metrics import evaluate_reconstruction, mpjpe
+from msq.train.metrics import evaluate_reconstruction
 from msq_hsi.atomic import write_atomic
 from msq_hsi.paths import data_root
 

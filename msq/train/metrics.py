@@ -1,4 +1,5 @@
-"""Tokenizer metrics: MPJPE in millimetres (global, root-aligned, local) and codebook statistics.
+"""Tokenizer metrics: reconstruction MPJPE in millimetres (global, root-aligned, local:
+msq.metrics.mpjpe) and codebook statistics.
 
 MPJPE compares joints decoded from the reconstructed features with joints decoded from the input
 features by the same representation (for h3d263 that is the canonical body, as `recover_from_ric`
@@ -13,39 +14,7 @@ from dataclasses import dataclass, field
 import numpy as np
 import torch
 
-
-def heading_frame(joints: np.ndarray) -> np.ndarray:
-    """Joints `(..., 22, 3)` z-up -> the same pose with the pelvis at the origin and the hip
-    axis (right hip -> left hip, projected on the floor) along +x: the body's own frame, which
-    a yaw about z and a translation take to any other."""
-    j = joints - joints[..., :1, :]
-    hip = j[..., 1, :2] - j[..., 2, :2]
-    yaw = np.arctan2(hip[..., 1], hip[..., 0])
-    c, s = np.cos(-yaw)[..., None], np.sin(-yaw)[..., None]
-    x, y = j[..., 0], j[..., 1]
-    return np.stack([c * x - s * y, s * x + c * y, j[..., 2]], axis=-1)
-
-
-def mpjpe(pred: np.ndarray, target: np.ndarray, mask: np.ndarray | None = None,
-          root_aligned: bool = False, local: bool = False) -> float:
-    """Mean per-joint position error in mm. `pred`, `target`: `(..., T, 22, 3)` metres; `mask`
-    `(..., T)` True on real frames. `root_aligned` subtracts each frame's pelvis (joint 0), as
-    HumanML3D tokenizer papers report it; `local` also turns each frame into the body's own
-    heading (`heading_frame`), so it measures the pose alone: h3d263 integrates the heading
-    from per-frame angular velocities, and a drift there turns every joint."""
-    pred, target = np.asarray(pred, np.float64), np.asarray(target, np.float64)
-    if pred.shape != target.shape:
-        raise ValueError(f"mpjpe: shapes differ, {pred.shape} vs {target.shape}")
-    if local:
-        pred, target = heading_frame(pred), heading_frame(target)
-    elif root_aligned:
-        pred = pred - pred[..., :1, :]
-        target = target - target[..., :1, :]
-    err = np.linalg.norm(pred - target, axis=-1).mean(-1)  # (..., T)
-    if mask is None:
-        return float(err.mean() * 1000.0)
-    mask = np.asarray(mask, bool)
-    return float(err[mask].mean() * 1000.0) if mask.any() else float("nan")
+from msq.metrics import mpjpe
 
 
 def codebook_stats(ids: torch.Tensor | np.ndarray, codebook_size: int) -> tuple[float, float]:

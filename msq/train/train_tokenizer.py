@@ -1,15 +1,14 @@
 """Train the MSQ tokenizer: `msq train-tokenizer data=DIR out=DIR steps=N [representation=...]`.
 
-nanoGPT-style, top to bottom: config -> data (windows, normalisation from the training set) ->
-model (+ DDP under torchrun) -> AdamW, warm-up + cosine lr -> loop (Eq. 1 loss as the module
-computes it, clipping, optional EMA, CSV log, periodic exact-resume checkpoints) -> final model.
+config -> data (windows, normalisation from the training set) -> model (+ DDP under torchrun)
+-> AdamW -> `msq.train.loop.run_loop` (warm-up + cosine lr, Eq. 1 loss as the module computes
+it, clipping, optional EMA, CSV log with the held-out recon loss, exact-resume checkpoints,
+Ctrl-C and budget stops) -> the tokenizer to ship.
 
-Checkpoint `out/ckpt/` (no pickle anywhere): `model.safetensors` + `config.json` (the loadable
-tokenizer), `optimizer.safetensors` (AdamW tensors flattened to `state.<param>.<key>`),
-`ema.safetensors` (when EMA is on), `state.json` (step, data position, lr, param groups, RNG
-state). `out/final/` holds the model to ship (the EMA weights when EMA is on). Resume is exact:
-the lr is a pure function of the step and the data order of (seed, epoch), so N straight steps
-and N/2 + resume + N/2 give bit-identical weights on CPU.
+Folders (msq.train.loop): `out/ckpt/` the exact-resume checkpoint (plus `ema.safetensors` when
+EMA is on; no pickle anywhere); `out/final/` the tokenizer to ship (the EMA weights when EMA is
+on), written only when the run completed its `steps`; `out/latest/` the tokenizer of a run not
+yet completed. N straight steps and N/2 + resume + N/2 give bit-identical weights on CPU.
 
 Runs under `torchrun --nproc_per_node=N -m msq.train.train_tokenizer key=value ...` too: gloo on
 CPU, nccl on GPU, each rank a DistributedSampler share; rank 0 alone writes files.
@@ -17,22 +16,21 @@ CPU, nccl on GPU, each rank a DistributedSampler share; rank 0 alone writes file
 
 from __future__ import annotations
 
-import json
 import os
 import sys
-import time
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
 import torch
-from safetensors.torch import load_file, save_file
+from safetensors.torch import save_file
 from torch import nn
 
+from msq.checkpoint import CheckpointError, read_tensors
 from msq.config import compose
 from msq.tokenizer import MSQTokenizer, TokenizerConfig
 from msq.train import data as D
-from msq.train import loop as C
-from msq.train.loop import lr_at  # noqa: F401 (re-exported: tests and callers use it)
+from msq.train import loop as L
+from msq.train.distributed import init_distributed
 from msq_hsi.atomic import atomic_path
 from msq_hsi.paths import data_root
 
@@ -81,12 +79,11 @@ class _LossOnly(nn.Module):
         super().__init__()
         self.model = model
 
-    def forward(self, feats: torch.Tensor, lengths: torch.Tensor) -> tuple[torch.Tensor, ...]:
+    def forward(self, feats: torch.Tensor, lengths: torch.Tensor) -> dict[str, torch.Tensor]:
         out = self.model(feats, lengths)
-        return out.loss, out.losses["recon"].detach(), out.losses["commit"].detach()
+        return {"loss": out.loss, "recon": out.losses["recon"].detach(),
+                "commit": out.losses["commit"].detach()}
 
-
-# ---- data ----------------------------------------------------------------------------------
 
 def cmu_dir(cfg: TrainConfig) -> Path:
     return data_root() / "cmu" if cfg.cmu == "default" else Path(str(cfg.cmu))
@@ -105,38 +102,6 @@ def build_data(cfg: TrainConfig, model: MSQTokenizer) -> tuple[D.MotionWindows,
             D.MotionWindows(held, cfg.window, cfg.window) if held else None)
 
 
-# ---- checkpoints ---------------------------------------------------------------------------
-
-def save_checkpoint(directory: Path, model: MSQTokenizer, opt: torch.optim.Optimizer,
-                    ema: dict[str, torch.Tensor] | None, step: int, extra: dict) -> None:
-    directory.mkdir(parents=True, exist_ok=True)
-    groups = C.save_optimizer(directory / "optimizer.safetensors", opt)
-    if ema is not None:
-        with atomic_path(directory / "ema.safetensors") as tmp:
-            save_file({k: v.contiguous() for k, v in ema.items()}, str(tmp))
-    model.save_pretrained(directory)
-    C.write_state(directory, {"step": step, "param_groups": groups, "torch_rng": C.rng_b64(),
-                              **extra})
-
-
-def load_checkpoint(directory: Path, model: MSQTokenizer, opt: torch.optim.Optimizer,
-                    ema: dict[str, torch.Tensor] | None) -> dict:
-    state = json.loads((directory / "state.json").read_text())
-    model.load_state_dict(load_file(str(directory / "model.safetensors")))
-    C.load_optimizer(directory / "optimizer.safetensors", opt, state["param_groups"])
-    if ema is not None:
-        ema.update(load_file(str(directory / "ema.safetensors")))
-    torch.set_rng_state(C.state_from_b64(state["torch_rng"]))
-    return state
-
-
-def plot_curves(csv_path: Path, png_path: Path) -> None:
-    C.plot_curves(csv_path, png_path, ("loss", "recon", "val_recon"),
-                  ylabel="loss (normalised L1)")
-
-
-# ---- the loop ------------------------------------------------------------------------------
-
 @torch.no_grad()
 def heldout_recon(model: MSQTokenizer, held: D.MotionWindows, limit: int = 256) -> float:
     was = model.training
@@ -148,13 +113,47 @@ def heldout_recon(model: MSQTokenizer, held: D.MotionWindows, limit: int = 256) 
     return total / len(feats)
 
 
+class EMA:
+    """Exponential moving average of a model's state (`decay` per step; integer buffers are
+    copied), saved as `ema.safetensors` in the resume checkpoint."""
+
+    FILE = "ema.safetensors"
+
+    def __init__(self, model: nn.Module, decay: float) -> None:
+        self.model, self.decay = model, decay
+        self.state = {k: v.detach().clone() for k, v in model.state_dict().items()}
+
+    @torch.no_grad()
+    def update(self) -> None:
+        for k, v in self.model.state_dict().items():
+            if v.dtype.is_floating_point:
+                self.state[k].mul_(self.decay).add_(v.detach(), alpha=1 - self.decay)
+            else:
+                self.state[k].copy_(v)
+
+    def save(self, folder: Path) -> dict:
+        with atomic_path(folder / self.FILE) as tmp:
+            save_file({k: v.contiguous() for k, v in self.state.items()}, str(tmp))
+        return {}
+
+    def load(self, folder: Path, state: dict) -> None:
+        tensors = read_tensors(folder / self.FILE, f"the EMA of {len(self.state)} tensors")
+        if tensors.keys() != self.state.keys() or any(
+                tensors[k].shape != v.shape for k, v in self.state.items()):
+            raise CheckpointError(f"{folder / self.FILE}: the EMA tensors do not match this "
+                                  "run's model (another model configuration)")
+        for k, v in tensors.items():
+            self.state[k].copy_(v)
+
+
 def train(cfg: TrainConfig) -> Path:
-    rank, world, device = C.init_distributed()
+    """Train (or resume) a tokenizer; returns the exported folder (out/final when complete)."""
+    L.check_settings(cfg)
+    dist = init_distributed()
     if cfg.threads:
         torch.set_num_threads(cfg.threads)
     torch.manual_seed(cfg.seed)
     torch.use_deterministic_algorithms(True, warn_only=True)
-    out = Path(cfg.out)
     tok_cfg = cfg.tokenizer
     if cfg.representation:
         tok_cfg = TokenizerConfig(**{**asdict(tok_cfg), "representation": cfg.representation})
@@ -163,108 +162,37 @@ def train(cfg: TrainConfig) -> Path:
     train_set, held = build_data(cfg, model)
     mean, std = D.feature_stats(train_set.clips, model.model_space)
     model.set_normalization(mean, std, eps=cfg.std_floor)
-    model.to(device).train()
+    model.to(dist.device).train()
     net: nn.Module = _LossOnly(model)
-    if world > 1:
+    if dist.world > 1:
         net = nn.parallel.DistributedDataParallel(net)
     opt = torch.optim.AdamW(model.parameters(), lr=cfg.lr, betas=tuple(cfg.betas),
                             weight_decay=cfg.weight_decay, foreach=False)
-    ema = ({k: v.detach().clone() for k, v in model.state_dict().items()}
-           if cfg.ema > 0 else None)
-    step, t_spent = 0, 0.0
-    if cfg.resume and (out / "ckpt" / "state.json").is_file():
-        state = load_checkpoint(out / "ckpt", model, opt, ema)
-        step, t_spent = int(state["step"]), float(state.get("elapsed_s", 0.0))
-    per_epoch = D.batches_per_epoch(train_set, cfg.batch_size, world)
-    if per_epoch == 0:
-        raise ValueError(f"{len(train_set)} windows give no batch of {cfg.batch_size} per "
-                         f"process x {world}; lower batch_size")
-    lead = rank == 0
-    csv = out / "metrics.csv"
-    if lead:
-        out.mkdir(parents=True, exist_ok=True)
-        if step == 0 or not csv.is_file():
-            csv.write_text("step,lr,loss,recon,commit,windows_per_s,elapsed_s,val_recon\n")
-        print(f"train-tokenizer: {model.config.representation} {model.fps:g} fps, "
-              f"{model.num_parameters()} parameters, {len(train_set)} train windows "
-              f"({len(train_set.clips)} motions), {len(held) if held else 0} held-out windows, "
-              f"{per_epoch} batches/epoch x {world} process(es); from step {step}", flush=True)
+    ema = EMA(model, cfg.ema) if cfg.ema > 0 else None
 
-    def checkpoint() -> None:
-        if not lead:
-            return
-        save_checkpoint(out / "ckpt", model, opt, ema, step,
-                        {"epoch": step // per_epoch, "batch": step % per_epoch,
-                         "elapsed_s": t_spent, "world": world, "config": _jsonable(cfg)})
-        final = MSQTokenizer(model.config, preset=model.preset)
-        final.load_state_dict(ema if ema is not None else model.state_dict())
-        final.save_pretrained(out / "final")
-        plot_curves(csv, out / "curves.png")
-
-    bar = None
-    if lead and cfg.progress:
-        from tqdm import tqdm
-
-        bar = tqdm(total=cfg.steps, initial=step, unit="step", dynamic_ncols=True,
-                   mininterval=1.0)
-    t_log, n_log = time.perf_counter(), 0
-    t_start = time.perf_counter() - t_spent
-    stop = False
-    while step < cfg.steps and not stop:
-        epoch = step // per_epoch
+    def batches(epoch: int, skip: int, rank: int, world: int):
         for _, feats, lengths in D.iterate_batches(train_set, cfg.batch_size, cfg.seed, epoch,
-                                                    step % per_epoch, rank, world):
-            lr = lr_at(cfg, step)
-            for g in opt.param_groups:
-                g["lr"] = lr
-            loss, recon, commit = net(feats.to(device), lengths.to(device))
-            opt.zero_grad(set_to_none=True)
-            loss.backward()
-            if cfg.grad_clip > 0:
-                nn.utils.clip_grad_norm_(model.parameters(), cfg.grad_clip)
-            opt.step()
-            if ema is not None:
-                with torch.no_grad():
-                    for k, v in model.state_dict().items():
-                        ema[k].mul_(cfg.ema).add_(v.detach(), alpha=1 - cfg.ema) \
-                            if v.dtype.is_floating_point else ema[k].copy_(v)
-            step += 1
-            n_log += len(feats) * world
-            t_spent = time.perf_counter() - t_start
-            if bar is not None:
-                bar.update(1)
-            if lead and (step % cfg.log_every == 0 or step == cfg.steps):
-                wps = n_log / max(time.perf_counter() - t_log, 1e-9)
-                t_log, n_log = time.perf_counter(), 0
-                val = ""
-                if held is not None and cfg.eval_every and (step % cfg.eval_every == 0
-                                                            or step == cfg.steps):
-                    val = f"{heldout_recon(model, held):.5f}"
-                with csv.open("a") as fh:
-                    fh.write(f"{step},{lr:.3e},{float(loss.detach()):.5f},{float(recon):.5f},"
-                             f"{float(commit):.5f},{wps:.1f},{t_spent:.1f},{val}\n")
-                if bar is not None:
-                    bar.set_postfix(loss=f"{float(loss.detach()):.4f}", win_s=f"{wps:.0f}",
-                                    refresh=False)
-            # stop_at pauses a run without changing its lr schedule (resume continues it)
-            budget_hit = (cfg.max_minutes > 0 and t_spent > cfg.max_minutes * 60) or (
-                0 < cfg.stop_at <= step)
-            budget_hit = C.any_rank(budget_hit, world, device)  # all ranks stop together
-            if step % cfg.save_every == 0 or step == cfg.steps or budget_hit:
-                checkpoint()
-            if step >= cfg.steps or budget_hit:
-                stop = True
-                break
-    if bar is not None:
-        bar.close()
-    if lead and (out / "ckpt" / "state.json").is_file() is False:
-        checkpoint()
-    C.finish_distributed(model, world, lead, out)
-    return out / "final"
+                                                    skip, rank, world):
+            yield feats.to(dist.device), lengths.to(dist.device)
 
+    def export(folder: Path, progress: L.Progress) -> None:
+        final = MSQTokenizer(model.config, preset=model.preset)
+        final.load_state_dict(ema.state if ema is not None else model.state_dict())
+        final.save_pretrained(folder)
 
-def _jsonable(cfg: TrainConfig) -> dict:
-    return json.loads(json.dumps(asdict(cfg), default=str))
+    hooks = L.LoopHooks(
+        batches=batches,
+        per_epoch=L.batches_per_epoch(len(train_set), cfg.batch_size, dist.world, "windows"),
+        loss=lambda b: net(*b), export=export, columns=("loss", "recon", "commit"),
+        unit="windows", count=lambda b: len(b[0]),
+        evaluate=(lambda: {"val_recon": heldout_recon(model, held)}) if held else None,
+        val_columns=("val_recon",), after_step=ema.update if ema else None,
+        save_extra=ema.save if ema else None, load_extra=ema.load if ema else None,
+        curves=("loss", "recon", "val_recon"), curves_label="loss (normalised L1)",
+        summary=f"{model.config.representation} {model.fps:g} fps, {model.num_parameters()} "
+                f"parameters, {len(train_set)} train windows ({len(train_set.clips)} motions), "
+                f"{len(held) if held else 0} held-out windows")
+    return L.run_loop(cfg, "train-tokenizer", model, opt, hooks, dist).export
 
 
 def train_config(overrides: list[str]) -> TrainConfig:

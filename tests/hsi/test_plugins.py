@@ -9,8 +9,8 @@ import numpy as np
 import pytest
 import trimesh
 
-from hsi import plugins
-from hsi.plugins import PluginError, PluginWarning, Registry
+from hsi import plugins, registry
+from hsi.registry import PluginError, PluginWarning, Registry
 from scenes.scannet import write_scannet
 from scenes.scene import Scene
 
@@ -34,7 +34,7 @@ def fake_eps(monkeypatch):
 
     def entry_points(*, group: str):
         calls.append(group)
-        return [e for e in eps if group == plugins.ENTRY_POINT_GROUP]
+        return [e for e in eps if group == registry.ENTRY_POINT_GROUP]
 
     monkeypatch.setattr(importlib.metadata, "entry_points", entry_points)
     return eps, calls
@@ -84,7 +84,7 @@ def test_entry_points_load_lazily_once(fake_eps):
     with pytest.warns(PluginWarning, match="'exporter.notcallable'.*not a callable"), \
             pytest.raises(PluginError):
         reg.get("exporter", "notcallable")
-    assert calls == [plugins.ENTRY_POINT_GROUP]  # entry points listed once
+    assert calls == [registry.ENTRY_POINT_GROUP]  # entry points listed once
 
 
 def test_builtins_win_over_entry_points(fake_eps):

@@ -244,3 +244,52 @@ def test_edit_needs_an_edit_bundle_and_keeps_the_length(gen, source):
     assert out30.meta["resampled_from_fps"] == 30.0
     with pytest.raises(TaskError, match="is empty"):
         edit(editor, source[0], "")
+
+
+def test_frames_to_tokens_covers_the_flagged_spans():
+    from msq.tasks.common import frames_to_tokens
+
+    flags = np.zeros(48, bool)
+    flags[20:24] = True                                   # frames 20-23 of a 48-frame window
+    masks = frames_to_tokens(flags, [4, 12], 48, margin=0)
+    assert masks[0].tolist() == [False, True, False, False]   # 12 frames a token: token 1
+    assert np.flatnonzero(masks[1]).tolist() == [5]           # 4 frames a token: token 5
+    grown = frames_to_tokens(flags, [12], 48, margin=1)[0]
+    assert np.flatnonzero(grown).tolist() == [4, 5, 6]
+    assert not frames_to_tokens(np.zeros(48, bool), [4, 12], 48)[1].any()
+
+
+def test_control_batch_with_given_heading_and_redraw(gen):
+    """A facing asked frame by frame is what the root decodes to (root=trajectory writes it
+    back); the batch draws different samples; the frame hook sees motions in the asked frame
+    and its flagged frames are drawn again while the pelvis tokens stay."""
+    from msq.tasks.control import control_batch
+
+    t = np.arange(48) / 20.0
+    traj = np.stack([1.0 + 0.8 * t, 2.0 + 0.0 * t, np.full_like(t, 0.9)], 1)
+    yaw = np.linspace(0.0, np.pi / 2, 48)             # turns a quarter turn while walking +x
+    seen = []
+
+    def hook(motions, round_):
+        seen.append([m.joints.copy() for m in motions])
+        flags = np.zeros(48, bool)
+        flags[10:20] = True
+        return [flags, None]
+
+    out = control_batch(gen, traj, "a person walks", num=2, seed=3, heading=yaw,
+                        redraw_frames=hook)
+    assert len(out) == 2 and out[0].meta["ids"][0] == out[1].meta["ids"][0]
+    assert out[0].meta["ids"][1:] != out[1].meta["ids"][1:]
+    j = out[0].joints
+    right = j[:, 2, :2] - j[:, 1, :2]                 # l_hip -> r_hip
+    facing = np.arctan2(-np.cross([0, 0, 1], np.c_[right, np.zeros(48)])[:, 0],
+                        np.cross([0, 0, 1], np.c_[right, np.zeros(48)])[:, 1])
+    err = np.abs((facing - yaw + np.pi) % (2 * np.pi) - np.pi)
+    assert np.degrees(np.median(err)) < 25.0, np.degrees(err)
+    assert np.linalg.norm(j[:, 0, :2] - traj[:, :2], axis=1).max() < 1e-4
+    assert len(seen) == 1 and np.linalg.norm(seen[0][0][:, 0, :2] - traj[:, :2], axis=1).max() \
+        < 1e-4                                        # the hook saw the asked frame
+    assert not np.allclose(seen[0][0], out[0].joints)  # sample 0 was redrawn
+    np.testing.assert_allclose(seen[0][1], out[1].joints, atol=1e-6)  # sample 1 was not
+    with pytest.raises(TaskError, match="expected 48 finite yaw angles"):
+        control_batch(gen, traj, heading=np.zeros(10))

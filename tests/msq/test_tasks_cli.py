@@ -10,8 +10,9 @@ import pytest
 import torch
 
 from msq.cli import main as msq_main
+from msq.config import ConfigError
 from msq.motion import Motion
-from msq.tasks.cli import quote_texts
+from msq.tasks.cli import GenerateConfig, parse
 from msq.tasks.common import text_encoder
 from msq.transformer_io import save_generator
 from tests.msq.tasks_helpers import tiny_generator, walk_motion
@@ -32,9 +33,16 @@ def walk_file(tmp_path_factory):
     return walk_motion(61).save(tmp_path_factory.mktemp("src") / "walk.npz")
 
 
-def test_quote_texts_keeps_commas_and_apostrophes():
-    assert quote_texts(['text=walk, then "turn"', "steps=3"]) == [
-        'text="walk, then \\"turn\\""', "steps=3"]
+def test_string_keys_are_verbatim():
+    """Sentences with commas and quotes, paths with spaces and parentheses, and colons reach the
+    config as typed; non-string keys still go through hydra (and are type-checked there)."""
+    cfg = parse("generate", ['text=walk, then "turn" (twice): it\'s done', "steps=3",
+                             "out=/tmp/my motions (v2)/out file.npz", "video=null"],
+                GenerateConfig)
+    assert cfg.text == 'walk, then "turn" (twice): it\'s done' and cfg.steps == 3
+    assert cfg.out == "/tmp/my motions (v2)/out file.npz" and cfg.video is None
+    with pytest.raises(ConfigError, match="steps"):
+        parse("generate", ["text=x", "out=a.npz", "steps=many"], GenerateConfig)
 
 
 def test_missing_keys_are_named(tmp_path, capsys):

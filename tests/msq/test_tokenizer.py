@@ -13,13 +13,13 @@ import torch
 from omegaconf import OmegaConf
 
 from msq.axes import yup_to_zup
+from msq.checkpoint import CheckpointError
 from msq.kinematics import forward_kinematics
 from msq.representation import get_representation
 from msq.rotation import qmul, qyaw
 from msq.scales import get_scale_preset
 from msq.skeleton import JOINT_INDEX, NUM_JOINTS, canonical_offsets
 from msq.tokenizer import (
-    CheckpointError,
     MSQTokenizer,
     TokenizerConfig,
     TokenizerError,

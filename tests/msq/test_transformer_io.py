@@ -9,16 +9,11 @@ from pathlib import Path
 import pytest
 import torch
 
+from msq.checkpoint import CheckpointError, MissingCheckpointFile
 from msq.length import LengthConfig, LengthEstimator
 from msq.tokenizer import MSQTokenizer
 from msq.transformer import MaskedTransformer, TransformerConfig
-from msq.transformer_io import (
-    CheckpointError,
-    Generator,
-    MissingCheckpointFile,
-    load_generator,
-    save_generator,
-)
+from msq.transformer_io import Generator, load_generator, save_generator
 
 REPO = Path(__file__).resolve().parents[2]
 

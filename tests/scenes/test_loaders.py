@@ -129,12 +129,12 @@ def test_obj_and_y_up(tmp_path):
     obj = tmp_path / "tall.obj"
     obj.write_text(box([1, 2, 0.5]).export(file_type="obj"))
     assert load_mesh(obj).bounds[1, 2] == pytest.approx(0.5)  # OBJ: z-up unless told
-    assert load_mesh(obj, y_up=True).bounds[1, 2] == pytest.approx(2.0)
+    assert load_mesh(obj, up="y").bounds[1, 2] == pytest.approx(2.0)
     glb = tmp_path / "tall.glb"
     glb.write_bytes(box([1, 2, 0.5]).export(file_type="glb"))
     scene = load_mesh(glb)  # glTF: y-up by default
     np.testing.assert_allclose(scene.bounds, [[-0.5, -0.25, 0], [0.5, 0.25, 2]], atol=1e-6)
-    assert load_mesh(glb, y_up=False).bounds[1, 2] == pytest.approx(0.5)
+    assert load_mesh(glb, up="z").bounds[1, 2] == pytest.approx(0.5)
 
 
 def test_multi_node_glb_keeps_instances(tmp_path):
@@ -207,14 +207,14 @@ def test_options_a_loader_does_not_take_are_named(tmp_path):
     load_mesh(ply_path).save(tmp_path / "a")
     with pytest.raises(TypeError, match=r"Scene.load does not take .*\['normalize'\]"):
         load_scene(tmp_path / "a.scene.npz", normalize=False)
-    with pytest.raises(TypeError, match=r"\['normalize'\]; it takes \['y_up', 'label', 'split', "
-                                        r"'ground'\]"):
+    with pytest.raises(TypeError, match=r"\['normalize'\]; it takes \['up', 'label', 'units', "
+                                        r"'split', 'ground'\]"):
         load_scene(ply_path, normalize=False)
     assert load_scene(ply_path, label="crate").labels == ["crate"]  # options it takes still pass
     write_scannet(load_mesh(ply_path), tmp_path / "scene0001_00", "scene0001_00")
-    with pytest.raises(TypeError, match=r"load_scannet does not take .*\['y_up'\]; it takes "
+    with pytest.raises(TypeError, match=r"load_scannet does not take .*\['up'\]; it takes "
                                         r"\['normalize', "):
-        load_scene(tmp_path / "scene0001_00", y_up=True)
+        load_scene(tmp_path / "scene0001_00", up="y")
 
 
 def test_load_mesh_file_reads_as_load_mesh(tmp_path):

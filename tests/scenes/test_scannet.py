@@ -196,12 +196,14 @@ def test_labels_ply_drives_floor_and_classes(tmp_path):
 
 
 def test_tsv_maps_raw_labels(tmp_path):
-    folder = write_tiny(tmp_path / "s", [("floor", [7]), ("couch cushion", [40])])
-    assert load_scannet(folder).instances[1].nyu40 == 6  # guessed from "couch"
+    # without the tsv the label is guessed (a stool is a chair here), with it ScanNet decides
+    # (its row for "stool" says otherprop, 40)
+    folder = write_tiny(tmp_path / "s", [("floor", [7]), ("stool", [40])])
+    assert load_scannet(folder).instances[1].nyu40 == 5
     tsv = "id\traw_category\tcategory\tcount\tnyu40id\tnyu40class\n" \
-          "1\tcouch cushion\tpillow\t3\t18\tpillow\n"
+          "1\tstool\tstool\t3\t40\totherprop\n"
     (tmp_path / "scannetv2-labels.combined.tsv").write_text(tsv)  # in the parent folder
-    assert load_scannet(folder).instances[1].nyu40 == 18
+    assert load_scannet(folder).instances[1].nyu40 == 40
 
 
 def test_quads_are_fanned(tmp_path):

@@ -9,8 +9,9 @@ import torch
 from safetensors.torch import load_file
 
 from msq.axes import yup_to_zup
+from msq.checkpoint import CheckpointError
 from msq.eval import Evaluator
-from msq.eval.evaluator import EvaluatorCheckpointError, pad_features
+from msq.eval.evaluator import pad_features
 from msq.eval.train_evaluator import train, train_config
 from msq.motion import Motion
 from msq.skeleton import CANONICAL_BONE_LENGTHS, PARENTS, RAW_OFFSETS
@@ -91,9 +92,10 @@ def test_trained_evaluator_retrieves_better_than_chance(trained, captioned) -> N
     assert accuracy >= 0.75, accuracy
     csv = (trained / "metrics.csv").read_text().splitlines()
     assert csv[0].startswith("step,lr,loss") and len(csv) == 1 + 40 // 5
-    loss = [float(r.split(",")[2]) for r in csv[1:]]
+    col = {name: i for i, name in enumerate(csv[0].split(","))}
+    loss = [float(r.split(",")[col["loss"]]) for r in csv[1:]]
     assert loss[-1] < loss[0]
-    assert float(csv[-1].split(",")[4]) >= 0.6  # held-out (here: the same set) top-1
+    assert float(csv[-1].split(",")[col["val_top1"]]) >= 0.6  # held-out (here: the same set)
     row = ev.score_set(feats, lengths, texts, real_feats=feats, real_lengths=lengths,
                        mm_feats=feats[:8].reshape(2, 4, *feats.shape[1:]),
                        mm_lengths=lengths[:8].reshape(2, 4), repeats=3, batch_size=8)
@@ -156,7 +158,7 @@ def test_bad_input_is_named(trained, tmp_path) -> None:
         Evaluator.from_pretrained(tmp_path)
     (tmp_path / "config.json").write_text('{"format": "msq-tokenizer"}')
     (tmp_path / "model.safetensors").write_bytes(b"")
-    with pytest.raises(EvaluatorCheckpointError, match="msq-eval"):
+    with pytest.raises(CheckpointError, match="msq-eval"):
         Evaluator.from_pretrained(tmp_path)
 
 

@@ -1,4 +1,5 @@
-"""Evaluation metrics (msq.eval.metrics) on inputs whose answers are known in closed form."""
+"""Evaluation metrics (msq.eval.metrics) on inputs whose answers are known in closed form (MPJPE
+and foot skating: tests/msq/test_metrics.py)."""
 
 from __future__ import annotations
 
@@ -6,7 +7,6 @@ import numpy as np
 import pytest
 
 from msq.eval import metrics as M
-from msq.skeleton import JOINT_INDEX
 
 
 def _unit(x: np.ndarray) -> np.ndarray:
@@ -90,40 +90,6 @@ def test_motionfix_retrieval() -> None:
     query = np.array([[1, 0, 0], [0.6, 0, 0.8], [0, 0, 1.0]])
     gallery = np.array([[1, 0, 0], [0.8, 0.6, 0], [0, 0, 1.0]])
     assert M.retrieval_ranks(query, gallery, batch_size=3).tolist() == [1, 3, 1]
-
-
-def _feet_motion(slide_speed: float, toe_height: float, frames: int = 40) -> np.ndarray:
-    j = np.zeros((frames, 22, 3))
-    j[:, :, 2] = 1.0  # body well above the floor
-    t = np.arange(frames) / 20.0
-    for name in ("l_foot", "r_foot"):
-        j[:, JOINT_INDEX[name], 2] = toe_height
-        j[:, JOINT_INDEX[name], 0] = slide_speed * t
-    return j
-
-
-def test_foot_skating_sliding_vs_planted() -> None:
-    assert M.foot_skating_ratio(_feet_motion(0.0, 0.02)) == 0.0          # planted
-    assert M.foot_skating_ratio(_feet_motion(1.0, 0.02)) > 0.9            # sliding on the floor
-    assert M.foot_skating_ratio(_feet_motion(1.0, 0.20)) == 0.0           # moving in the air
-    assert M.foot_skating_ratio(_feet_motion(0.3, 0.02)) == 0.0           # under 0.5 m/s
-    # half the frames sliding: the ratio follows (up to the averaging window's edges)
-    half = _feet_motion(1.0, 0.02)
-    half[20:, JOINT_INDEX["l_foot"], 0] = half[20, JOINT_INDEX["l_foot"], 0]
-    half[20:, JOINT_INDEX["r_foot"], 0] = half[20, JOINT_INDEX["r_foot"], 0]
-    assert 0.4 < M.foot_skating_ratio(half) < 0.55
-    with pytest.raises(ValueError, match=r"\(T, 22, 3\)"):
-        M.foot_skating_ratio(np.zeros((10, 21, 3)))
-
-
-def test_mpjpe_masks_padding() -> None:
-    a = np.zeros((2, 5, 22, 3))
-    b = a.copy()
-    b[:, :, :, 0] = 0.01  # 10 mm everywhere on real frames
-    b[0, 3:] = 5.0        # padding of motion 0: must not count
-    assert M.mpjpe(b, a, lengths=[3, 5]) == pytest.approx(10.0)
-    with pytest.raises(ValueError, match="lengths"):
-        M.mpjpe(b, a, lengths=[3])
 
 
 def test_confidence_interval_formula() -> None:

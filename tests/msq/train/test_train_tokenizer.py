@@ -15,7 +15,8 @@ from safetensors.torch import load_file
 
 from msq.motion import Motion
 from msq.tokenizer import MSQTokenizer
-from msq.train.train_tokenizer import lr_at, train, train_config
+from msq.train.loop import lr_at
+from msq.train.train_tokenizer import train, train_config
 
 REPO = Path(__file__).resolve().parents[3]
 

@@ -1,0 +1,32 @@
+# hsi generate: a scene and a sentence in, motion in that scene out (hsi.pipeline; typed by
+# hsi.generate_cmd.GenerateSceneConfig). Example:
+#   hsi generate scene=demo:living_room text="sit on the sofa next to the table" out=outputs/sofa
+scene: demo:living_room   # a scene any scene_loader reads: demo:<name>, .scene.npz, layout .json, ScanNet folder, mesh file
+text: sit on the sofa     # the instruction (walk to / sit on / stand up from / lie on + an object, or free text)
+loader: auto              # scene_loader plugin; auto = chosen by the scene's form
+target: null              # instance id to act on instead of the one the sentence names
+start: null               # [x, y] start on the floor (m, scene frame); null = a seeded free spot 2-3.5 m away
+num: 1                    # motions to return (each with its scores)
+seed: 0
+generator: control        # generator plugin: control (planned pelvis path through MSQ trajectory control)
+planner: astar            # planner plugin
+hooks: []                 # sampler_hook plugins, e.g. [rerank] or [rerank, resample]
+affordance: none          # scene condition source (stage 1 not built yet: none)
+scorer: proxy             # scorer plugin: proxy (contact within 0.05 m) | humanise (contact at 0)
+points: 8192              # scene points sampled for scoring (whole scene, seeded)
+crop_size: 4.0            # m, side of afford-motion's crop square around the plan
+crop_points: 8192         # points in the crop
+fps: 30.0                 # output frame rate (HSI data rate)
+checkpoint: checkpoints/msq-t2m   # generator bundle
+steps: 5                  # K sampling iterations
+cfg: 4.0                  # classifier-free guidance scale (1 = none)
+temperature: 1.0
+top_k: null
+precision: fp32           # fp32 | bf16
+root: trajectory          # control: trajectory (ground path and heading written back) | generated
+planner_options: {}       # e.g. {speed: 1.3, hold_s: 0.5} (hsi.planners.AstarConfig)
+hook_options: {}          # e.g. {rerank: {n: 8}, resample: {max_inside: 10}}
+scene_options: {}         # keyword options for the scene loader
+out: outputs/generate     # output folder
+render: false             # also write motion.mp4 and motion_sheet.png of the first motion
+exporters: [npz, bvh, glb]   # exporter plugins, one file each per motion

@@ -1,0 +1,136 @@
+"""Speed of `hsi generate` and its figures on a fixed suite, with and without the rerank hook.
+
+    python tools/bench_pipeline.py [--cold-runs 3] [--suite configs/suites/demo_rooms.yaml]
+                                   [--rerank 8] [--limit N] [--threads 2]
+
+1. Cold start: `hsi generate` in a new process each time (`generator=control`, no render, the
+   shipped bundle, demo:living_room, "sit on the sofa"): wall time of the whole process and the
+   per-stage times the pipeline reports (load scene, ground, plan, crop, generate, hooks,
+   score, export), best and median of `--cold-runs`.
+2. The suite (configs/suites/demo_rooms.yaml: 20 instructions in each of the three demo rooms
+   over sit / lie / walk to / stand up, each with the instance it must ground to): every case
+   generated once with seed = its index, without hooks and with `hooks=[rerank]` (n candidates);
+   mean goal distance, contact, non-collision, foot skating and the rerank cost, overall and
+   per action. Rerank must lower its own objective (the cost of the chosen candidate against
+   the first candidate, which is what the generator would have returned on its own).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import statistics
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+import numpy as np  # noqa: E402
+import yaml  # noqa: E402
+from benchlib import print_table  # noqa: E402
+
+from msq_hsi.paths import CHECKOUT  # noqa: E402
+
+FIGURES = ("goal_distance", "contact", "non_collision", "foot_skating")
+
+
+def cold(runs: int) -> None:
+    rows, walls, stages = [], [], []
+    for k in range(runs):
+        with tempfile.TemporaryDirectory() as tmp:
+            t0 = time.perf_counter()
+            proc = subprocess.run([str(CHECKOUT / ".venv" / "bin" / "hsi"), "generate",
+                                   "scene=demo:living_room", "text=sit on the sofa",
+                                   "start=[2.2,-1.4]", f"out={tmp}"], capture_output=True,
+                                  text=True, cwd=CHECKOUT)
+            wall = time.perf_counter() - t0
+            if proc.returncode:
+                raise SystemExit(proc.stderr)
+            rec = json.loads((Path(tmp) / "summary.json").read_text())
+        walls.append(wall)
+        stages.append(rec["timings_s"])
+        rows.append([k, f"{wall:.2f}"] + [f"{rec['timings_s'].get(s, 0.0):.2f}" for s in
+                                          ("load scene", "ground", "plan", "crop", "generate",
+                                           "score", "export")])
+    rows.append(["median", f"{statistics.median(walls):.2f}"] + [
+        f"{statistics.median(s.get(n, 0.0) for s in stages):.2f}"
+        for n in ("load scene", "ground", "plan", "crop", "generate", "score", "export")])
+    print_table("hsi generate, cold (new process, no render), seconds",
+                ["run", "process wall", "load scene", "ground", "plan", "crop", "generate",
+                 "score", "export"], rows)
+    print("\nThe rest of the process wall time is Python start-up and imports (torch, hydra, "
+          "trimesh) and the bundle and text encoder loads inside 'generate'.\n")
+
+
+def suite(path: Path, rerank: int, limit: int | None) -> None:
+    from hsi.hooks import Rerank
+    from hsi.pipeline import PipelineConfig, run
+    from scenes.demo import demo_scene
+
+    cases = [(room, text, want) for room, items in yaml.safe_load(path.read_text()).items()
+             for text, want in items][:limit]
+    scenes = {room: demo_scene(room) for room in {c[0] for c in cases}}
+    cost = Rerank().cost
+    out: dict[str, list[dict]] = {"none": [], "rerank": []}
+    t0 = time.perf_counter()
+    for i, (room, text, want) in enumerate(cases):
+        for name, hooks in (("none", []), ("rerank", ["rerank"])):
+            cfg = PipelineConfig(scene=room, text=text, seed=i, hooks=hooks,
+                                 hook_options={"rerank": {"n": rerank}} if hooks else {})
+            r = run(cfg, scene=scenes[room])
+            if r.grounding.target_id != want:
+                raise SystemExit(f"{room} {text!r} grounded to {r.grounding.target_id}, "
+                                 f"the suite says {want}")
+            rep = r.hooks.get("rerank", {})
+            out[name].append({"action": r.grounding.action, **r.scores[0],
+                              "cost": cost(r.scores[0]),
+                              "first_cost": rep.get("first_cost", cost(r.scores[0])),
+                              "seconds": sum(r.timings.values())})
+    wall = time.perf_counter() - t0
+
+    def row(label: str, items: list[dict]) -> list[str]:
+        return [label, str(len(items))] + [f"{np.mean([x[f] for x in items]):.4f}"
+                                           for f in (*FIGURES, "cost")] + [
+            f"{np.mean([x['seconds'] for x in items]):.2f}"]
+
+    rows = []
+    for name in ("none", "rerank"):
+        items = out[name]
+        rows.append(row(f"{name}: all", items))
+        for action in ("sit", "lie", "walk", "stand up"):
+            sub = [x for x in items if x["action"] == action]
+            if sub:
+                rows.append(row(f"{name}: {action}", sub))
+    print_table(f"the suite {path.name} ({len(cases)} cases, generator=control, rerank n="
+                f"{rerank}), means", ["hooks: rows", "cases", *FIGURES, "rerank cost",
+                                      "s/case"], rows)
+    chosen = np.array([x["cost"] for x in out["rerank"]])
+    first = np.array([x["first_cost"] for x in out["rerank"]])
+    print(f"\nrerank objective: chosen {chosen.mean():.4f} vs first candidate {first.mean():.4f} "
+          f"(lower in {int((chosen < first - 1e-9).sum())} of {len(first)} cases, never higher: "
+          f"{bool((chosen <= first + 1e-9).all())}); suite wall {wall:.1f} s")
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--cold-runs", type=int, default=3)
+    ap.add_argument("--suite", default=str(CHECKOUT / "configs" / "suites" / "demo_rooms.yaml"))
+    ap.add_argument("--rerank", type=int, default=8)
+    ap.add_argument("--limit", type=int, default=None)
+    ap.add_argument("--threads", type=int, default=2)
+    ap.add_argument("--skip-cold", action="store_true")
+    ap.add_argument("--skip-suite", action="store_true")
+    args = ap.parse_args()
+    import torch
+
+    torch.set_num_threads(args.threads)
+    if not args.skip_cold:
+        cold(args.cold_runs)
+    if not args.skip_suite:
+        suite(Path(args.suite), args.rerank, args.limit)
+
+
+if __name__ == "__main__":
+    main()
