@@ -215,10 +215,23 @@ class Scene:
 
     @cached_property
     def query(self) -> SceneQuery:
-        """Ray and distance queries on the mesh (Embree through trimesh/embreex)."""
+        """Ray and distance queries on the mesh (Open3D's Embree: fastest for many rays)."""
         from scenes.query import SceneQuery
 
         return SceneQuery(self.mesh)
+
+    @cached_property
+    def light_query(self) -> SceneQuery:
+        """The same queries through trimesh + embreex when it is installed: about 2 s less to
+        start (no Open3D import), the better choice for a few thousand rays (scoring one
+        motion), half the speed of `query` for 10^5 rays and more."""
+        import trimesh.ray
+
+        from scenes.query import SceneQuery
+
+        if not trimesh.ray.has_embree:
+            return self.query
+        return SceneQuery(self.mesh, engine="embree")
 
     # -- file format -------------------------------------------------------------------------
     def save(self, path: str | os.PathLike) -> Path:

@@ -2,9 +2,14 @@
 
 from __future__ import annotations
 
+import os
+import tempfile
 from pathlib import Path
 
 import pytest
+
+# the suite never reads or fills a user's caches (~/.cache/msq-hsi): one fresh folder per run
+os.environ["MSQ_HSI_CACHE"] = tempfile.mkdtemp(prefix="msq-hsi-test-cache-")
 
 SHARED_CMU = Path(__file__).resolve().parents[1].parent / "shared/data/cmu"
 

@@ -6,7 +6,8 @@
 1. Cold start: `hsi generate` in a new process each time (`generator=control`, no render, the
    shipped bundle, demo:living_room, "sit on the sofa"): wall time of the whole process and the
    per-stage times the pipeline reports (load scene, ground, plan, crop, generate, hooks,
-   score, export), best and median of `--cold-runs`.
+   score, export), each run and the median of `--cold-runs`; `--empty-cache` gives every run a
+   fresh text-embedding cache (`msq.text`), so the text model is loaded each time.
 2. The suite (configs/suites/demo_rooms.yaml: 20 instructions in each of the three demo rooms
    over sit / lie / walk to / stand up, each with the instance it must ground to): every case
    generated once with seed = its index, without hooks and with `hooks=[rerank]` (n candidates);
@@ -36,15 +37,18 @@ from msq_hsi.paths import CHECKOUT  # noqa: E402
 FIGURES = ("goal_distance", "contact", "non_collision", "foot_skating")
 
 
-def cold(runs: int) -> None:
+def cold(runs: int, empty_cache: bool) -> None:
+    import os
+
     rows, walls, stages = [], [], []
     for k in range(runs):
-        with tempfile.TemporaryDirectory() as tmp:
+        with tempfile.TemporaryDirectory() as tmp, tempfile.TemporaryDirectory() as cache:
+            env = dict(os.environ, MSQ_HSI_CACHE=cache) if empty_cache else None
             t0 = time.perf_counter()
             proc = subprocess.run([str(CHECKOUT / ".venv" / "bin" / "hsi"), "generate",
                                    "scene=demo:living_room", "text=sit on the sofa",
                                    "start=[2.2,-1.4]", f"out={tmp}"], capture_output=True,
-                                  text=True, cwd=CHECKOUT)
+                                  text=True, cwd=CHECKOUT, env=env)
             wall = time.perf_counter() - t0
             if proc.returncode:
                 raise SystemExit(proc.stderr)
@@ -57,7 +61,8 @@ def cold(runs: int) -> None:
     rows.append(["median", f"{statistics.median(walls):.2f}"] + [
         f"{statistics.median(s.get(n, 0.0) for s in stages):.2f}"
         for n in ("load scene", "ground", "plan", "crop", "generate", "score", "export")])
-    print_table("hsi generate, cold (new process, no render), seconds",
+    state = "empty text cache" if empty_cache else "text embedding in the disk cache"
+    print_table(f"hsi generate, cold (new process, no render, {state}), seconds",
                 ["run", "process wall", "load scene", "ground", "plan", "crop", "generate",
                  "score", "export"], rows)
     print("\nThe rest of the process wall time is Python start-up and imports (torch, hydra, "
@@ -84,9 +89,10 @@ def suite(path: Path, rerank: int, limit: int | None) -> None:
                 raise SystemExit(f"{room} {text!r} grounded to {r.grounding.target_id}, "
                                  f"the suite says {want}")
             rep = r.hooks.get("rerank", {})
+            own = round(cost(r.scores[0]), 4)  # the hook reports costs to 4 decimals
             out[name].append({"action": r.grounding.action, **r.scores[0],
-                              "cost": cost(r.scores[0]),
-                              "first_cost": rep.get("first_cost", cost(r.scores[0])),
+                              "cost": rep["chosen_cost"][0] if rep else own,
+                              "first_cost": rep.get("first_cost", own),
                               "seconds": sum(r.timings.values())})
     wall = time.perf_counter() - t0
 
@@ -122,12 +128,14 @@ def main() -> None:
     ap.add_argument("--threads", type=int, default=2)
     ap.add_argument("--skip-cold", action="store_true")
     ap.add_argument("--skip-suite", action="store_true")
+    ap.add_argument("--empty-cache", action="store_true",
+                    help="a fresh text-embedding cache for every cold run")
     args = ap.parse_args()
     import torch
 
     torch.set_num_threads(args.threads)
     if not args.skip_cold:
-        cold(args.cold_runs)
+        cold(args.cold_runs, args.empty_cache)
     if not args.skip_suite:
         suite(Path(args.suite), args.rerank, args.limit)
 

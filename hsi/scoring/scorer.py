@@ -140,7 +140,8 @@ def score(joints: Any, scene_points: ScenePoints | np.ndarray,
         out["goal_distance"] = goal_distance(joints, xyz[mask], anchor_frame(action, len(joints)))
     out["contact"], out["non_collision"] = contact_and_collision(
         joints, xyz, config.contact_threshold)
-    query = getattr(scene, "query", scene)
+    # a Scene's light engine: scoring casts a few rays per frame (scenes.scene.Scene.light_query)
+    query = getattr(scene, "light_query", None) or getattr(scene, "query", scene)
     feet = joints[:, list(FEET)]
     support = support_heights(feet, query, config.support_search)
     out["floor_penetration_max"], out["floor_penetration_mean"] = floor_penetration(

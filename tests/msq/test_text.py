@@ -88,3 +88,25 @@ def test_clip_folder_uses_clip_text_model(tmp_path) -> None:
     assert sentence.shape == (2, 32) and tokens.shape[2] == 32
     eos = mask.sum(1) - 1  # CLIP pools the (final-normed) state at the EOS token
     assert torch.allclose(sentence, tokens[torch.arange(2), eos], atol=1e-5)
+
+
+def test_disk_cache_serves_a_new_process_without_the_model(tmp_path):
+    """A text encoded once is read back by a fresh encoder (another process, in effect) from the
+    disk cache, bit for bit, without loading the transformers model; a damaged cache file is
+    recomputed; another length cap is another fingerprint."""
+    from msq.text import TextEncoder
+
+    first = TextEncoder(disk_cache=tmp_path)
+    want = first.encode(["a person walks forward", "someone jumps"])
+    files = sorted(first.disk_cache.glob("*.safetensors"))
+    assert len(files) == 2
+    again = TextEncoder(disk_cache=tmp_path)
+    got = again.encode(["someone jumps", "a person walks forward"])
+    assert again._model is None                              # served from disk alone
+    assert torch.equal(got[0], want[0].flip(0))
+    files[0].write_bytes(b"not a safetensors file")
+    third = TextEncoder(disk_cache=tmp_path)
+    assert torch.equal(third.encode(["a person walks forward", "someone jumps"])[0], want[0])
+    assert third._model is not None                          # the damaged one was recomputed
+    assert TextEncoder(disk_cache=tmp_path, max_length=8).disk_cache != first.disk_cache
+    assert TextEncoder(disk_cache=None).disk_cache is None
