@@ -20,7 +20,7 @@ scene frame (transform applied), so that they line up with the scene in Blender.
   At every frame the union of these parts is the union of the capsules (up to polygon sag). One
   animation "motion", LINEAR interpolation, key times k / fps; the nodes' static TRS is frame 0.
   Blender's glTF importer imports node animation as object animation. The file passes the
-  Khronos glTF-Validator (2.0.0-dev.3.10) with no errors, warnings or hints.
+  Khronos glTF-Validator (the version and its report: README, "Rendering and export").
   `mode="frames"`: one static `hsi.scoring.body_proxy.body_mesh` node per `every`-th frame
   (default: about 30 bodies, the last frame included), a "ghost trail" for figures.
 - "json": the scores as JSON: numbers as floats (NaN/inf -> null), sorted keys, nested dicts and

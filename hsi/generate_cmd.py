@@ -14,7 +14,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field, fields
 
-from hsi.pipeline import PipelineConfig
+from hsi.pipeline import PipelineConfig, make_hooks
 
 
 @dataclass
@@ -29,8 +29,12 @@ class GenerateSceneConfig(PipelineConfig):
 def check(cfg: GenerateSceneConfig) -> None:
     """Plugin names and the output folder, before anything is loaded or written."""
     from hsi.plugins import get
-    from msq_hsi.atomic import writable_dir
+    from hsi.scene_condition import check_source
+    from msq_hsi.atomic import check_folder
 
+    if not cfg.exporters:  # the run would succeed and write no motion file at all
+        raise ValueError("exporters=[]: expected at least one exporter plugin, e.g. "
+                         "exporters=[npz] (each writes one file per motion)")
     for kind, names in (("generator", [cfg.generator]), ("planner", [cfg.planner]),
                         ("sampler_hook", cfg.hooks), ("scene_loader", [cfg.loader]),
                         ("scorer", [cfg.scorer]), ("exporter", cfg.exporters)):
@@ -40,7 +44,9 @@ def check(cfg: GenerateSceneConfig) -> None:
     if unknown:
         raise ValueError(f"hook_options for {sorted(unknown)}, which hooks= does not name "
                          f"(hooks={cfg.hooks})")
-    writable_dir(cfg.out)
+    make_hooks(cfg)  # the hooks' options, checked by building them (cheap)
+    check_source(cfg.affordance, cfg.affordance_checkpoint, cfg.affordance_motion)
+    check_folder(cfg.out)  # created only when the results are written
 
 
 def main(overrides: list[str]) -> dict:

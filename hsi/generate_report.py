@@ -67,8 +67,26 @@ def summary(result: Result) -> dict[str, Any]:
         "motions": [{"frames": m.num_frames, "fps": m.fps, "duration_s": m.duration,
                      "scores": s} for m, s in zip(result.motions, result.scores, strict=True)],
         "candidates": [{"index": c.index, "scores": c.scores} for c in result.candidates],
+        "condition": condition_summary(result),
         "timings_s": result.timings, "total_s": sum(result.timings.values()),
     })
+
+
+def condition_summary(result: Result) -> dict[str, Any] | None:
+    """Where stage 1's map points (None without a scene condition): the crop point with the
+    highest pelvis value in the scene frame, and whether it lies on the grounded target."""
+    cond = getattr(result, "condition", None)
+    if cond is None:
+        return None
+    import numpy as np
+
+    from scenes.crop import apply_transform, invert
+
+    k = int(np.argmax(cond.map[:, 0]))
+    point = apply_transform(invert(cond.matrix), cond.points.xyz[k:k + 1].astype(np.float64))[0]
+    target = result.grounding.target_id
+    return {"source": cond.source, "pelvis_argmax": np.round(point, 3).tolist(),
+            "on_target": None if target is None else bool(cond.points.instance[k] == target)}
 
 
 def _fmt(scores: dict[str, float]) -> str:

@@ -44,6 +44,20 @@ def bundle_folder(options: dict[str, Any]) -> Path:
         raise GeneratorError(f"checkpoint={folder}: no generator bundle there (a folder with "
                              "config.json, model.safetensors and tokenizer/); train one with "
                              "msq train-transformer, or pass checkpoint=DIR")
+    # another model's folder (a tokenizer, the affordance model) is named as such here, before
+    # bundle_timing reads tokenizer/config.json and fails with a bare "[Errno 2]"
+    try:
+        kind = json.loads((folder / "config.json").read_text()).get("format")
+    except (OSError, ValueError, AttributeError):
+        raise GeneratorError(f"checkpoint={folder}: {folder / 'config.json'} is not a readable "
+                             "JSON object; expected a generator bundle") from None
+    if kind != "msq-generator":
+        raise GeneratorError(f"checkpoint={folder}: this folder is {kind!r}, not a generator "
+                             "bundle (\"msq-generator\": config.json, model.safetensors and "
+                             "tokenizer/, from msq train-transformer)")
+    if not (folder / "tokenizer" / "config.json").is_file():
+        raise GeneratorError(f"checkpoint={folder}: the bundle has no tokenizer/config.json "
+                             "(a generator bundle holds its tokenizer in tokenizer/)")
     return folder
 
 

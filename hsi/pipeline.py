@@ -4,7 +4,7 @@
     said    = ground(scene, cfg.text)                 # action, target instance, why
     plan    = make_plan(scene, said, cfg)             # planner plugin: start, approach, path
     crop    = make_crop(scene, plan, cfg)             # afford-motion's 4 m square, 8192 points
-    cond    = scene_condition(crop, said, cfg)        # stage 1 seat: affordance=none for now
+    cond    = scene_condition(crop, said, cfg)        # stage 1: the affordance map (or none)
     drawn   = generate(scene, said, plan, crop, cond, cfg, hooks)   # generator plugin + hooks
     scored  = score(drawn, ...)                       # scorer plugin, in the scene frame
     chosen  = select(scored, hooks)                   # rerank and friends
@@ -40,7 +40,6 @@ if TYPE_CHECKING:
     from msq.motion import Motion
     from scenes.scene import Scene
 
-AFFORDANCE = ("none",)   # scene condition sources; stage 1 adds "model" and "oracle"
 
 
 class PipelineError(ValueError):
@@ -61,7 +60,9 @@ class PipelineConfig:
     generator: str = "control"
     planner: str = "astar"
     hooks: list[str] = field(default_factory=list)
-    affordance: str = "none"
+    affordance: str = "model"
+    affordance_checkpoint: str = "checkpoints/affordance"  # the stage-1 model (affordance=model)
+    affordance_motion: str | None = None  # the motion whose map affordance=oracle uses
     scorer: str = "proxy"
     points: int = 8192
     crop_size: float = 4.0
@@ -84,13 +85,28 @@ class PipelineConfig:
                                 "text=\"sit on the sofa\"")
         if int(self.num) < 1:
             raise PipelineError(f"num={self.num}: expected at least 1 motion")
-        if self.fps <= 0 or self.points < 1 or self.crop_points < 1 or self.crop_size <= 0:
-            raise PipelineError("fps, points, crop_points and crop_size must be positive")
-        if self.affordance not in AFFORDANCE:
+        for key in ("fps", "points", "crop_points", "crop_size"):
+            if not getattr(self, key) > 0:  # NaN too
+                raise PipelineError(f"{key}={getattr(self, key)}: expected a positive number")
+        from hsi.scene_condition import SOURCES
+
+        if self.affordance not in SOURCES:
             raise PipelineError(f"affordance={self.affordance!r}: expected one of "
-                                f"{list(AFFORDANCE)} (stage 1 is not built yet)")
-        if self.start is not None and len(self.start) != 2:
+                                f"{list(SOURCES)}")
+        if self.start is not None and (len(self.start) != 2 or not np.isfinite(
+                np.asarray(self.start, dtype=np.float64)).all()):
             raise PipelineError(f"start={self.start}: expected [x, y] in metres")
+        if self.root not in ("trajectory", "generated"):
+            raise PipelineError(f"root={self.root!r}: expected one of ['trajectory', "
+                                "'generated']")
+        if self.target is not None and self.target < 0:
+            raise PipelineError(f"target={self.target}: expected an instance id (>= 0)")
+        from msq.task_configs import check_sampling
+
+        try:
+            check_sampling(self.steps, self.temperature, self.top_k, self.cfg, self.precision)
+        except ValueError as err:
+            raise PipelineError(str(err)) from None
 
     def generation_options(self) -> dict[str, Any]:
         return {"checkpoint": self.checkpoint, "steps": self.steps, "cfg": self.cfg,
@@ -113,6 +129,7 @@ class Result:
     candidates: list[Candidate]
     hooks: dict[str, dict[str, Any]]
     timings: dict[str, float]
+    condition: Any = None
 
     def summary(self) -> dict[str, Any]:
         from hsi.generate_report import summary
@@ -173,15 +190,25 @@ def make_crop(scene: Scene, plan: Plan, cfg: PipelineConfig) -> SceneCrop:
 
 
 def scene_condition(crop: SceneCrop, said: Grounding, cfg: PipelineConfig) -> Any:
-    """The scene condition for the generator: None for affordance=none (the stage-1 issue fills
-    this seat with the affordance map's condition tokens)."""
-    return None
+    """The scene condition for the generator (`hsi.scene_condition`): None for
+    affordance=none, else stage 1's `SceneMap` on the crop (model or oracle)."""
+    from hsi.scene_condition import scene_condition as condition
+
+    return condition(crop, said, cfg.affordance, cfg.affordance_checkpoint,
+                     cfg.affordance_motion, cfg.seed)
 
 
 def make_hooks(cfg: PipelineConfig) -> list[Any]:
     """One hook object per named sampler_hook plugin (options from `hook_options`)."""
-    return [get("sampler_hook", name)(**dict(cfg.hook_options.get(name, {})))
-            for name in cfg.hooks]
+    hooks = []
+    for name in cfg.hooks:
+        options = dict(cfg.hook_options.get(name, {}))
+        try:
+            hooks.append(get("sampler_hook", name)(**options))
+        except TypeError as err:  # an option the hook does not take
+            raise PipelineError(f"hook_options={{{name}: {options}}}: the {name} hook does not "
+                                f"take these options ({err})") from None
+    return hooks
 
 
 def _frame_hooks(hooks: Sequence[Any], job: GenerationJob) -> Any:
@@ -285,7 +312,7 @@ def run(cfg: PipelineConfig, scene: Scene | None = None) -> Result:
         chosen = select(candidates, hooks, job)
     return Result(cfg, scene, said, plan, crop, [c.motion for c in chosen],
                   [c.scores for c in chosen], candidates, {h.name: h.report() for h in hooks},
-                  timer.seconds)
+                  timer.seconds, condition)
 
 
 def to_output(motion: Motion, cfg: PipelineConfig, scene: Scene, said: Grounding) -> Motion:

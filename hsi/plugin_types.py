@@ -17,7 +17,7 @@ the entry-point group `msq_hsi.plugins` (third-party packages); hydra configs pi
     sampler_hook  (**options) -> SamplerHook   (a factory: one hook object per request)
     planner       (scene, grounding, *, start_xy, fps, seed, **options) -> Plan
     exporter      (motion, path, *, scene, scores, transform, scene_id, **options) -> Path
-    generator     (job: GenerationJob) -> list[Motion]   (the generator kind is new in phase 2)
+    generator     (job: GenerationJob) -> list[Motion]
 
 The protocols below spell each out; a plugin need not inherit from anything.
 """
@@ -105,6 +105,18 @@ class SceneCrop:
     points: ScenePoints
     matrix: np.ndarray
     size: float
+
+
+@dataclass
+class SceneMap:
+    """The scene condition of a request: stage 1's affordance map `map` `(N, 6)` (in
+    `affordance.maps.JOINTS` order, values in [0, 1]) on the crop's `points` (crop frame),
+    `matrix` scene -> crop, and where it came from (`source`: "model" or "oracle")."""
+
+    points: ScenePoints
+    map: np.ndarray
+    matrix: np.ndarray
+    source: str
 
 
 @dataclass

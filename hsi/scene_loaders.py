@@ -1,6 +1,7 @@
 """The built-in `scene_loader` plugins: the loaders of `scenes.loaders.BUILTIN_LOADERS`, each
 registered by name with the forms it declares (so auto dispatch over the registry sees them as
-`scenes.load_scene` does). "auto" itself is `hsi.plugins`' dispatch over the whole registry."""
+`scenes.loaders.load_scene` does). "auto" itself is `hsi.plugins`' dispatch over the whole
+registry."""
 
 from __future__ import annotations
 

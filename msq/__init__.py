@@ -1,5 +1,6 @@
-"""MSQ motion core: skeleton, motion I/O, representations, body-part scales and (later) the
-multi-scale tokenizer and masked transformer. Depends on neither `scenes` nor `hsi`."""
+"""MSQ motion core: skeleton, motion I/O, representations, body-part scales, the multi-scale
+tokenizer, the masked transformer, the motion tasks, training and evaluation. Depends on neither
+`scenes` nor `hsi`."""
 
 from msq.motion import Motion
 

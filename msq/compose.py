@@ -31,12 +31,11 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass
+from pathlib import Path
 from typing import TYPE_CHECKING
 
 import numpy as np
 import torch
-from omegaconf import OmegaConf
-from omegaconf.errors import OmegaConfBaseException
 from torch import Tensor
 
 from msq.config import ConfigError
@@ -156,8 +155,8 @@ def boundary_mask(counts: Sequence[int], scale: int, width: int = 1) -> list[Ten
 
 @dataclass
 class ComposeConfig:
-    a: str = "???"            # Motion NPZ: the first motion (the start / the coarse scales)
-    b: str = "???"            # Motion NPZ: the second motion
+    a: str = "???"            # first motion (.npz, .bvh, .npy): the start / the coarse scales
+    b: str = "???"            # second motion (.npz, .bvh, .npy)
     mode: str = "temporal"    # temporal | spatial
     at: float = 0.5           # temporal: fraction of the motion taken from A
     scale: int = 1            # spatial: scales 1..scale from A, the rest from B
@@ -168,30 +167,45 @@ class ComposeConfig:
     text: str | None = None   # text condition for the regeneration
     window: float = 0.2       # temporal: fraction of the motion re-masked around the cut
     width: int = 1            # spatial: scales re-masked after the cut
-    steps: int = 5
-    seed: int = 0
+    steps: int = 5            # sampling iterations of the regeneration (reharmonise=true)
+    seed: int = 0             # seed of the regeneration
     video: str | None = None  # optional MP4 of the result
 
 
 def parse_overrides(overrides: Sequence[str]) -> ComposeConfig:
-    """`key=value` strings -> ComposeConfig (checked against the dataclass; ConfigError)."""
-    bad = [o for o in overrides if "=" not in o]
-    if bad:
-        raise ConfigError(f"expected key=value overrides, got {bad}")
+    """`key=value` strings -> ComposeConfig (strings verbatim as in every verb; ConfigError),
+    the outputs checked for writing before anything is loaded."""
+    from msq.config import compose
+    from msq_hsi.atomic import check_output
+
+    for o in overrides:  # the mode first: it decides which other keys matter
+        key, eq, value = o.partition("=")
+        if eq and key == "mode" and value not in MODES:
+            raise ConfigError(f"compose: mode={value!r}; expected one of {list(MODES)}")
     try:
-        merged = OmegaConf.merge(OmegaConf.structured(ComposeConfig),
-                                 OmegaConf.from_dotlist(list(overrides)))
-    except OmegaConfBaseException as err:
-        raise ConfigError(f"compose: {err}") from None
-    if merged.mode not in MODES:
-        raise ConfigError(f"compose: mode={merged.mode!r}; expected one of {list(MODES)}")
-    missing = sorted(OmegaConf.missing_keys(merged))
-    if merged.checkpoint is None and not merged.reharmonise:
-        missing = sorted(missing + ["checkpoint"])
-    if missing:
-        raise ConfigError(f"compose: missing {', '.join(k + '=' for k in missing)}; usage: "
-                          f"{USAGE}")
-    return OmegaConf.to_object(merged)  # type: ignore[return-value]
+        cfg = compose(None, overrides, ComposeConfig, name="compose")
+    except ConfigError as err:
+        raise ConfigError(f"{err}; usage: {USAGE}" if "missing" in str(err) else str(err)) \
+            from None
+    if cfg.checkpoint is None and not cfg.reharmonise:
+        raise ConfigError(f"compose: missing checkpoint= (or reharmonise=true generator=DIR); "
+                          f"usage: {USAGE}")
+    if not 0.0 <= cfg.at <= 1.0:
+        raise ConfigError(f"compose: at={cfg.at:g}: expected a fraction in [0, 1]")
+    # the regeneration's settings are checked whether or not reharmonise=true uses them, so a
+    # wrong value is never accepted in silence (and a later reharmonise=true run is not the
+    # first to hear of it)
+    if not 0.0 < cfg.window <= 1.0:
+        raise ConfigError(f"compose: window={cfg.window:g}: expected the re-masked fraction of "
+                          "the motion, in (0, 1]")
+    if cfg.width < 1:
+        raise ConfigError(f"compose: width={cfg.width}: expected at least 1 scale re-masked")
+    if cfg.steps < 1:
+        raise ConfigError(f"compose: steps={cfg.steps}: expected at least 1 sampling iteration")
+    check_output(cfg.out, "out", (".npz",))
+    if cfg.video is not None:
+        check_output(cfg.video, "video", (".mp4",))
+    return cfg
 
 
 def _features(motion: Motion, tokenizer: MSQTokenizer, name: str) -> np.ndarray:
@@ -204,10 +218,14 @@ def _features(motion: Motion, tokenizer: MSQTokenizer, name: str) -> np.ndarray:
 
 def main(overrides: Sequence[str]) -> None:
     """`msq compose ...`: read A and B, compose their tokens, decode, write a Motion NPZ."""
+    from msq.io import read_motion
     from msq.motion import Motion
     from msq.tokenizer import MSQTokenizer
 
     cfg = parse_overrides(overrides)
+    for key in ("a", "b"):  # both inputs exist before a model is loaded
+        if not Path(getattr(cfg, key)).is_file():
+            raise FileNotFoundError(f"{key}={getattr(cfg, key)}: motion file not found")
     gen = None
     if cfg.reharmonise:
         from msq.transformer_io import load_generator
@@ -216,8 +234,8 @@ def main(overrides: Sequence[str]) -> None:
         tokenizer = gen.tokenizer
     else:
         tokenizer = MSQTokenizer.from_pretrained(cfg.checkpoint)
-    feats_a = _features(Motion.load(cfg.a), tokenizer, "a")
-    feats_b = _features(Motion.load(cfg.b), tokenizer, "b")
+    feats_a = _features(read_motion(cfg.a), tokenizer, "a")
+    feats_b = _features(read_motion(cfg.b), tokenizer, "b")
     if len(feats_a) != len(feats_b):
         print(f"cropping both motions to {min(len(feats_a), len(feats_b))} feature frames "
               f"(a has {len(feats_a)}, b has {len(feats_b)})")

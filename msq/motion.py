@@ -17,6 +17,7 @@ import numpy as np
 
 from msq.skeleton import NUM_JOINTS
 from msq_hsi.atomic import atomic_path
+from msq_hsi.npz import NumpyFileError, open_npz
 
 
 class MotionError(ValueError):
@@ -137,7 +138,7 @@ class Motion:
     def save(self, path: str | os.PathLike) -> Path:
         """Write the NPZ atomically (temporary name in the same folder, then rename)."""
         path = Path(path)
-        if path.suffix != ".npz":
+        if path.suffix.lower() != ".npz":  # "UP.NPZ" is kept as it is
             path = path.with_name(path.name + ".npz")
         with atomic_path(path) as tmp, open(tmp, "wb") as fh:
             np.savez_compressed(
@@ -150,25 +151,31 @@ class Motion:
         return path
 
     @classmethod
-    def load(cls, path: str | os.PathLike) -> Motion:
-        """Read a Motion NPZ; raises `MotionError` naming the file and what is missing or wrong."""
+    def load(cls, path: str | os.PathLike, fps: float | None = None) -> Motion:
+        """Read a Motion NPZ; raises `MotionError` naming the file and what is missing or wrong.
+        `fps`: the frame rate of a file that stores none (a bare `joints` array); a stored rate
+        is kept (`Motion.copy(fps=...)` relabels it)."""
         path = Path(path)
         if not path.is_file():
             raise FileNotFoundError(f"motion file not found: {path}")
         try:
-            with np.load(path, allow_pickle=False) as data:
+            with open_npz(path, "a Motion NPZ") as data:
                 keys = set(data.files)
-                missing = {"joints", "fps"} - keys
+                missing = {"joints"} - keys if fps is not None else {"joints", "fps"} - keys
                 if missing:
                     raise MotionError(
                         f"{path}: missing key(s) {sorted(missing)}; a Motion NPZ has "
                         "'joints' (T, 22, 3), 'fps', 'text' and 'meta'"
+                        + ("; pass fps=RATE for a file that stores no frame rate"
+                           if missing == {"fps"} else "")
                     )
                 joints = data["joints"]
-                fps = data["fps"].item()
+                fps = data["fps"].item() if "fps" in keys else fps
                 text = str(data["text"]) if "text" in keys else ""
                 meta = json.loads(str(data["meta"])) if "meta" in keys else {}
-        except (OSError, ValueError) as err:
+        except NumpyFileError as err:
+            raise MotionError(str(err)) from None
+        except (OSError, ValueError, EOFError) as err:
             if isinstance(err, MotionError):
                 raise
             raise MotionError(f"{path}: not a readable Motion NPZ ({err})") from None

@@ -133,8 +133,10 @@ def sample(model: MaskedTransformer, cond: Condition | None,
     """Generate ids per scale: list of (B, n_s_max) LongTensor, -1 beyond each sample's counts.
 
     cond: the condition (None = unconditional); lengths: token counts per scale, flat (S,) or
-    (B, S); steps: K iterations; cfg_scale w: logits = uncond + w (cond - uncond) (1 = no
-    guidance, no extra pass); seed: makes the run reproducible (None = nondeterministic);
+    (B, S); steps: K iterations (>= 1); temperature: >= 0, 0 = greedy (the most likely code
+    at every position), 1 = the model's distribution; cfg_scale w: logits = uncond +
+    w (cond - uncond) (1 = no guidance, no extra pass); seed: makes the run reproducible
+    (None = nondeterministic);
     fixed_ids/fixed_mask: per scale (B, n_s_max) ids and bool mask of tokens no iteration may
     change (fixed positions beyond a sample's counts are ignored). speedups: see `Speedups`
     (None = all on); they change the speed only, never the ids. precision: "fp32" or "bf16"
@@ -144,6 +146,10 @@ def sample(model: MaskedTransformer, cond: Condition | None,
     """
     if redraw_rounds < 0:
         raise ValueError(f"redraw_rounds must be >= 0, got {redraw_rounds}")
+    if not temperature >= 0:  # NaN too
+        raise ValueError(f"temperature must be >= 0 (0 = greedy), got {temperature}")
+    if steps < 1:
+        raise ValueError(f"steps must be >= 1, got {steps}")
     sp = speedups or Speedups()
     ctx = torch.inference_mode() if sp.inference_mode else contextlib.nullcontext()
     cast = precision_context(precision, next(model.parameters()).device)

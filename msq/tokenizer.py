@@ -11,7 +11,7 @@ gives z_s `(B, n, d)` with n = ceil(T / 4). Residual quantization, coarse to fin
 and one decoder D(f_S) -> features. The stop-gradient sg (as residual VQ implementations do): with
 straight-through rounding, a finer residual would otherwise subtract the coarser scales'
 gradient again, and the coarse encoders, starved of reconstruction signal, collapse to a few
-codes (the first shipped checkpoints used 2-4 of 1000 codes on scales 1-3).
+codes (README, "The MSQ tokenizer").
 
 Decoding a subset of scales sums only their z^_s: scales `range(s)` is the paper's "MSQ(1, s)",
 all but s is "without scale s".
@@ -32,8 +32,8 @@ Conventions chosen here (see also msq/tokenizer_modules.py):
   every other joint relative to the pelvis (`Representation.to_root_relative`, exact and linear),
   and `mean`/`std` are statistics of those; `normalize`/`denormalize` include the change, so
   every raw-feature API is unchanged. Why: over a scene set, absolute positions spread over
-  metres, and at the same normalised error the pose is lost in them (the absolute joints66
-  checkpoint: 115.9 mm local MPJPE; the root-relative one: 18.9 mm).
+  metres, and at the same normalised error the pose is lost in them (figures: README, "The MSQ
+  tokenizer", and checkpoints/msq-joints66/CARD.md).
 
 Loss (Eq. 1 as DESIGN.md gives it; the paper's full text was not available to check the norms):
     L = rec(x, x^) + 0.1 * sum_s ( mean|z_s - sg(f_s)| + mean|sg(z_s) - f_s| )
@@ -88,6 +88,7 @@ from msq.tokenizer_modules import (
     interpolate,
     length_mask,
 )
+from msq_hsi.paths import checkpoint_path
 
 
 def _masked_mean(x: Tensor, mask: Tensor) -> Tensor:
@@ -285,6 +286,10 @@ class MSQTokenizer(nn.Module):
     def forward(self, feats: Tensor, lengths: Tensor | None = None) -> TokenizerOutput:
         """Raw features `(B, T, D)` (+ real `lengths (B,)`) -> reconstruction, ids and loss."""
         x, lengths, _ = self._prepare(feats, lengths)
+        # frames past the longest length are padding of every motion: drop them, since the
+        # decoder's output stops at the longest length (a batch of windows all shorter than
+        # the training window used to fail with a size mismatch in the loss)
+        x = x[:, : int(lengths.max())]
         zs, n = self.encode_latents(x, lengths)
         ids, sums, counts = self.quantize(zs, n)
         recon = self.decode_latent(sums[-1], lengths)
@@ -428,6 +433,7 @@ class MSQTokenizer(nn.Module):
                         map_location: str | torch.device = "cpu") -> MSQTokenizer:
         """Load a folder written by `save_pretrained`, in eval mode; CheckpointError (or
         MissingCheckpointFile, a FileNotFoundError) names the file and what was expected."""
+        directory = checkpoint_path(directory)
         config, preset = read_tokenizer_config(directory)
         cfg_path = Path(directory) / CONFIG_NAME
         model = build(cfg_path, cls, config, preset=preset)

@@ -11,7 +11,7 @@
 Extra modules are defined outside msq (the affordance / scene encoder of stage 2): each exposes
 `module_kind` and `config_dict()`, and its package registers a factory for its kind with
 `msq.checkpoint.register_module_kind`, so `load_generator` rebuilds it from config.json.
-"extras" is absent from bundles without extra modules (every bundle shipped so far).
+"extras" is absent from bundles without extra modules.
 
 Files are written by msq.checkpoint: each atomically, the weights before config.json.
 `load_generator` checks each file and raises CheckpointError (or MissingCheckpointFile) naming
@@ -44,6 +44,7 @@ from msq.checkpoint import (
 from msq.length import LengthConfig, LengthEstimator
 from msq.tokenizer import MSQTokenizer
 from msq.transformer import MaskedTransformer, TransformerConfig
+from msq_hsi.paths import checkpoint_path
 
 TOKENIZER_DIR = "tokenizer"
 GENERATOR_FORMAT = FolderFormat(
@@ -133,7 +134,7 @@ def load_generator(directory: str | os.PathLike, map_location: str | torch.devic
                    ) -> Generator:
     """Read a bundle written by `save_generator`; every model in eval mode on `map_location`.
     Extra modules need their kind registered first (import the package that defines them)."""
-    directory = Path(directory)
+    directory = checkpoint_path(directory)
     payload = read_config(directory, GENERATOR_FORMAT, known_keys=_KEYS)
     cfg_path = directory / CONFIG_NAME
     tcfg = build(cfg_path, TransformerConfig.from_dict, payload.get("transformer") or {})

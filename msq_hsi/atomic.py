@@ -40,6 +40,48 @@ def writable_dir(folder: str | os.PathLike) -> Path:
     return folder
 
 
+def check_output(path: str | os.PathLike, key: str = "out",
+                 suffixes: tuple[str, ...] | None = None) -> Path:
+    """Check, before any work and without creating anything, that the file `path` can be
+    written: its suffix (any case) is one of `suffixes` (when given), it is not a folder, and
+    its nearest existing folder takes a new file (a real create and delete, which also catches
+    read-only mounts, where root may write anywhere else). Returns `path`; `OutputError` (or a
+    ValueError for a wrong suffix) says what is wrong in terms of `key=`."""
+    path = Path(path)
+    if suffixes is not None and path.suffix.lower() not in suffixes:
+        got = f"{path.suffix!r}" if path.suffix else "no suffix"
+        raise ValueError(f"{key}={path}: expected a file name ending in "
+                         f"{' or '.join(suffixes)} (got {got})")
+    if path.is_dir():
+        raise OutputError(f"{key}={path} is a folder; expected a file name")
+    _probe(path.parent, f"cannot write {key}={path}")
+    return path
+
+
+def _probe(folder: Path, what: str) -> None:
+    """Raise OutputError (`what`: ...) unless a file can be created in `folder`, or in its
+    nearest existing ancestor when it does not exist yet; creates nothing."""
+    while not folder.exists() and folder != folder.parent:
+        folder = folder.parent
+    if not folder.is_dir():
+        raise OutputError(f"{what}: {folder} is a file, not a folder")
+    try:
+        fd, probe = tempfile.mkstemp(prefix=".probe-", suffix=".part", dir=folder)
+        os.close(fd)
+        os.unlink(probe)
+    except OSError as err:
+        raise OutputError(f"{what}: folder {folder} is not writable "
+                          f"({err.strerror or err})") from None
+
+
+def check_folder(folder: str | os.PathLike, key: str = "out") -> Path:
+    """`check_output` for an output folder: it is a folder or can become one (no file in the
+    way) and files can be created where it is or will be; creates nothing."""
+    folder = Path(folder)
+    _probe(folder, f"cannot write into {key}={folder}")
+    return folder
+
+
 @contextmanager
 def atomic_path(path: str | os.PathLike) -> Iterator[Path]:
     """Yield a temporary path beside `path`; on normal exit it replaces `path`, on any exception

@@ -13,8 +13,8 @@ the rest (so nothing is lost and repeats are spread at random). The returned ord
 index order of the chosen points, so equal seeds give equal crops.
 
 afford-motion normalises with the points' own xy bounding-box centre and the 5th height
-percentile; this project follows the issue's definition (the square's centre, 2nd percentile),
-which makes the centre independent of where the scan happens to have points.
+percentile; this project uses the square's centre and the 2nd percentile, which makes the
+centre independent of where the scan happens to have points.
 """
 
 from __future__ import annotations

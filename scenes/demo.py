@@ -9,7 +9,7 @@ from typing import Any
 
 from scenes import furniture
 from scenes.layout import Door, Layout, PlacedObject, Room, build_scene
-from scenes.scene import Scene
+from scenes.scene import Scene, SceneError
 
 # (kind, x, y, yaw deg, parameter overrides); parameters are the furniture defaults otherwise
 _DEMOS: dict[str, tuple[Room, list[tuple[str, float, float, float, dict[str, Any]]]]] = {
@@ -50,6 +50,14 @@ _DEMOS: dict[str, tuple[Room, list[tuple[str, float, float, float, dict[str, Any
 }
 
 
+class UnknownDemoSceneError(SceneError, KeyError):
+    """A demo room name that is not built in: a ValueError (SceneError) for the command lines,
+    and a KeyError for callers that look names up."""
+
+    def __str__(self) -> str:  # KeyError would quote the message
+        return str(self.args[0]) if self.args else ""
+
+
 def list_demo_scenes() -> list[str]:
     """Names of the built-in demo rooms ("demo:living_room", ...)."""
     return [f"demo:{k}" for k in _DEMOS]
@@ -59,7 +67,8 @@ def demo_layout(name: str) -> Layout:
     """The fixed layout of a demo room ("demo:living_room" or "living_room")."""
     key = name.removeprefix("demo:")
     if key not in _DEMOS:
-        raise KeyError(f"unknown demo scene {name!r}; known: {list_demo_scenes()}")
+        raise UnknownDemoSceneError(f"unknown demo scene {name!r}; the demo rooms are "
+                                    f"{', '.join(list_demo_scenes())}")
     room, pieces = _DEMOS[key]
     objects = [PlacedObject(furniture.KINDS[k].label, (x, y), float(yaw), generator=k,
                             params=furniture.resolve_params(k, p)) for k, x, y, yaw, p in pieces]

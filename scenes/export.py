@@ -1,14 +1,14 @@
 """Export a `Scene` to GLB (one node per instance) and to the ScanNet file layout.
 
 GLB: glTF is y-up by specification, so by default the scene is rotated from z-up with the
-inverse of `scenes.loaders.Y_UP_TO_Z_UP` (now (x, y, z) -> (-x, z, y), its own inverse, which
+inverse of `scenes.mesh_io.Y_UP_TO_Z_UP` ((x, y, z) -> (-x, z, y), its own inverse, which
 turns a +y front into glTF's +z front); the project's loader (`scenes.loaders.load_scene`)
-then gives back the same coordinates. Each
-instance is one node and one mesh with its vertex colours (COLOR_0), named Blender-style
-"<label>.<NNN>" (NNN counts that label from 000; `scenes.loaders.clean_label` strips it again,
-and the suffix keeps one node name from being read as a part of another, like "table" and
-"table_lamp"). Faces outside every instance go to a node "unlabelled.000". Each mesh's extras
-hold {"instance_id", "label", "nyu40"}; the glTF scene's extras hold the scene name and meta.
+then gives back the same coordinates. Each instance is one node and one mesh with its vertex
+colours (COLOR_0), named Blender-style "<label>.<NNN>" (NNN counts that label from 000;
+`scenes.labels.clean_label` strips it again when the file is read back, and the suffix keeps
+one node name from being read as a part of another, like "table" and "table_lamp"). Faces
+outside every instance go to a node "unlabelled.000". Each mesh's extras hold {"instance_id",
+"label", "nyu40"}; the glTF scene's extras hold the scene name and meta.
 """
 
 from __future__ import annotations

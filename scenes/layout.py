@@ -23,8 +23,8 @@ relative to the JSON file's folder); optional "nyu40" overrides the label's clas
 
 A "file" object may say its "units" ("auto" (default), "m", "cm", "mm", "in" or metres per file
 unit) and "up" ("auto" (default), "y", "z"); `scenes.mesh_frame` decides what "auto" means (the
-size once scaled must be a piece of furniture's, so an old layout that wrote "scale": 0.01 for a
-centimetre model still reads it in centimetres once) and reports it once per file with a
+size once scaled must be a piece of furniture's, so a layout that writes "scale": 0.01 for a
+centimetre model reads it in centimetres once) and reports it once per file with a
 `FrameGuessWarning`. Its sit / lie supports are estimated on the placed size, in metres, with a
 bounded ray grid (`scenes.models.estimate_supports`); the label names the kind ("couch",
 "Settee_02" -> sofa), else the file's name does.
@@ -378,7 +378,12 @@ def read_layout(path: str | os.PathLike) -> Layout:
     path = Path(path)
     if not path.is_file():
         raise FileNotFoundError(f"layout file not found: {path}")
-    return Layout.from_json(path.read_text())
+    try:
+        return Layout.from_json(path.read_text())
+    except UnicodeDecodeError:
+        raise LayoutError(f"{path}: not a text file; expected a layout JSON") from None
+    except LayoutError as err:
+        raise LayoutError(f"{path}: {err}") from None
 
 
 def load_layout(path: str | os.PathLike) -> Scene:

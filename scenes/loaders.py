@@ -26,7 +26,7 @@ from pathlib import Path
 from typing import Any
 
 from scenes.mesh_io import MESH_SUFFIXES, UnknownFormatError
-from scenes.scene import Scene
+from scenes.scene import Scene, SceneError
 
 
 @dataclass(frozen=True)
@@ -149,6 +149,11 @@ def load_scene(source: str | os.PathLike, loader: str | None = None, *,
     return chosen.load(source, **options)
 
 
+class SceneOptionError(SceneError, TypeError):
+    """Options a scene loader does not take: a TypeError (a wrong call) and a SceneError, so
+    the command lines report it in one line."""
+
+
 def call_loader(fn: Callable[..., Scene], source: Any, options: dict[str, Any]) -> Scene:
     """`fn(source, **options)`; options it has no parameter for are a TypeError that names
     them, the source and the options the loader takes."""
@@ -157,6 +162,6 @@ def call_loader(fn: Callable[..., Scene], source: Any, options: dict[str, Any]) 
         takes = [p.name for p in params[1:] if p.kind in (p.POSITIONAL_OR_KEYWORD, p.KEYWORD_ONLY)]
         if unknown := sorted(set(options) - set(takes)):
             name = f"{fn.__module__}.{fn.__qualname__}"
-            raise TypeError(f"load_scene({str(source)!r}): {name} does not take the option(s) "
-                            f"{unknown}; it takes {takes or 'no options'}")
+            raise SceneOptionError(f"load_scene({str(source)!r}): {name} does not take the "
+                                   f"option(s) {unknown}; it takes {takes or 'no options'}")
     return fn(source, **options)

@@ -8,11 +8,9 @@ seat from above (`level_surface`); then the label's proportions (chairs, stools,
 bookshelves, wardrobes, lamps are taller than deep, beds longer than tall; sofas and tables
 are not reliable: Poly Haven's sofa_03 and Blend Swap's sofa2 are taller than deep); then
 the format's default (OBJ y-up, as Blender, Maya, 3ds Max, SketchUp and Sweet Home 3D export
-it; others z-up, as scans and CAD files are). Measured on the 56 pieces of furniture of the
-Blend Swap CC-0 library of Debian's sweethome3d-furniture, each read both y-up and z-up
-without its header: 108 of 112 decided by geometry or proportions, all right, 4 (sofa2, a
-corner wall cabinet) left to the default. Props and wall-mounted things (ovens, signs,
-clocks) were decided wrongly 50 times in 232, which is why the format's word comes first.
+it; others z-up, as scans and CAD files are). The format's word comes first because the
+geometry misreads props and wall-mounted things (ovens, signs, clocks); measured figures:
+README, "Loading real furniture meshes".
 """
 
 from __future__ import annotations

@@ -6,17 +6,16 @@ A cell is an *obstacle* when geometry other than the floor (instances labelled "
 reaches into the body-height band `z_band` above it, or when no floor lies under it (outside the
 room). Triangles are rasterised, not sampled at random: each one meeting the band is covered by
 a barycentric lattice with at most `resolution / 2` spacing along its edges, and lattice points
-in the band mark their cells (deterministic; 35-60 ms for a furnished 6 x 6 m room
-at 5 cm, 0.2 s for 300k faces). Holes inside the floor footprint (scans lack floor under
-furniture) are filled. Instance OBBs are not used: a scanned wall instance's box spans the room.
+in the band mark their cells (deterministic; timings: README, "Scenes and scoring"). Holes
+inside the floor footprint (scans lack floor under furniture) are filled. Instance OBBs are not
+used: a scanned wall instance's box spans the room.
 
 Margin. `clearance` is the distance (m) from each cell centre to the nearest obstacle-cell centre
 (scipy's exact Euclidean distance transform). A cell is *blocked* when `clearance < margin +
 resolution / sqrt(2)`: the extra half cell diagonal accounts for geometry anywhere inside its
 obstacle cell, so every free cell centre is at least `margin` (the body radius) from all
-rasterised geometry; points of smoothed paths between centres were >= margin in every test (299
-random paths among rotated boxes: worst 0.211 m for 0.2 m). Only the floor plane z = 0 is
-walkable (no stairs or raised levels).
+rasterised geometry (how close smoothed paths between centres come: README, "Scenes and
+scoring"). Only the floor plane z = 0 is walkable (no stairs or raised levels).
 
 Planning. `plan_path` runs A* on free cells (8-connected, no corner cutting, octile heuristic,
 heapq), shortcuts the cell path by line of sight on the grid (checked at 1/8-cell steps), and

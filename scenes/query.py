@@ -1,14 +1,15 @@
 """`SceneQuery`: ray casts, supporting-surface heights, inside tests, distances and line of sight
 on a scene mesh, all backed by Embree.
 
-Which engine answers what, and why (tools/bench_scoring.py, 2 cores, a 414k-face room):
-- ray casts: Open3D's `RaycastingScene` (Embree 3 inside) by default. It casts 2-3x more rays per
+Which engine answers what, and why (speeds: tools/bench_scoring.py, figures in README, "Scenes
+and scoring"):
+- ray casts: Open3D's `RaycastingScene` (Embree 3 inside) by default. It casts more rays per
   second than trimesh's embreex intersector and builds its BVH faster, because it returns the
   distance, face and normal of the first hit in one C++ call, where trimesh needs a second pass
   in Python to turn face hits into locations. `engine="embree"` (trimesh + embreex) and
-  `engine="python"` (trimesh's pure-NumPy `ray_triangle`, ~10^5x slower) remain selectable.
-- closest points and distances: Open3D only (a BVH closest-point query in C++); trimesh's
-  `proximity` is about 150x slower.
+  `engine="python"` (trimesh's pure-NumPy `ray_triangle`, far slower) remain selectable.
+- closest points and distances: Open3D only (a BVH closest-point query in C++; trimesh's
+  `proximity` is much slower).
 - inside tests: ray parity with Open3D's `list_intersections`, counted per connected shell so that
   furniture built from overlapping closed primitives (a seat box with legs pushed into it) is
   still answered correctly, where a parity count over the whole mesh would call the overlap empty.

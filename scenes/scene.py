@@ -19,6 +19,7 @@ import numpy as np
 import trimesh
 
 from msq_hsi.atomic import atomic_open
+from msq_hsi.npz import NumpyFileError, open_npz
 from scenes.labels import NYU40_NAMES, nyu40_id
 
 if TYPE_CHECKING:
@@ -256,7 +257,12 @@ class Scene:
         path = Path(path)
         if not path.is_file():
             raise FileNotFoundError(f"scene file not found: {path}")
-        with np.load(path, allow_pickle=False) as data:
+        try:
+            data = open_npz(path, "a scene file (Scene.save: vertices, faces, face_instance, "
+                                  "instances)")
+        except NumpyFileError as err:
+            raise SceneError(str(err)) from None
+        with data:
             missing = {"vertices", "faces", "face_instance", "instances"} - set(data.files)
             if missing:
                 raise SceneError(f"{path}: not a scene file, missing {sorted(missing)}")

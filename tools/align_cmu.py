@@ -16,7 +16,7 @@ anchor frame with the target tinted and a HUMANISE-like sentence (`hsi.synth.lan
 
 19_14's rate: the header says 120 fps; at 120 its gait has double support at 4.9 steps/s
 (walking never exceeds ~3), at 60 fps it is a 2.4 steps/s jog and its rise from the seat takes
-1.7 s (sit-to-stand studies: 1-2.5 s). hsi.synth.realism reached 60 fps independently.
+1.7 s (sit-to-stand studies: 1-2.5 s); `hsi.synth.realism.REAL_FPS` gives it the same rate.
 """
 
 from __future__ import annotations

@@ -8,21 +8,21 @@ Layouts (each load runs in a fresh child process, so file caches in Python, the 
 and the peak resident memory are its own):
 1. "shipped OBJ": tests/data/blendswap_cc0 as it comes (couch, chair2, bed3, table,
    bedsideTable2: Blend Swap OBJ, centimetres, y-up).
-2. "shipped OBJ, scale 0.01": the same with `"scale": 0.01`, as layouts written before `units`
-   fixed centimetres; on the previous main this cast the support rays over the unscaled
-   footprint (column "rays before": bed3 alone 115 million).
+2. "shipped OBJ, scale 0.01": the same with `"scale": 0.01` (centimetre models scaled to metres
+   by hand instead of `units`), where a support grid over the unscaled footprint would cast
+   far too many rays (column "rays before").
 3. "mixed formats": the shipped models converted in a temporary folder to what users also have:
    the bed as PLY in metres z-up, the table as STL in millimetres z-up, the nightstand as GLB.
 4. "sweethome3d": when Debian's sweethome3d-furniture is installed, five big models of its
-   BlendSwap-CC-0 library extracted as they come: bed3 (35.7k faces, the double bed that
-   exhausted 24 GB), bed1 (45.2k), oakChair (31.8k, 2.6 GB and 27 s before), L_shaped_sofa
-   (58.0k), winchesterSofa (23.3k).
+   BlendSwap-CC-0 library extracted as they come: bed3 (35.7k faces), bed1 (45.2k), oakChair
+   (31.8k), L_shaped_sofa (58.0k), winchesterSofa (23.3k).
 
 Columns: faces of the five models; load time (best of `--repeats` children); peak RSS of the
 child (`resource.getrusage(RUSAGE_SELF).ru_maxrss`) and its growth over the RSS after the
 imports; the Python heap peak during the load (tracemalloc, a separate child: tracing slows the
-load); rays cast (supports and the up-axis test, counted at trimesh's embree intersector); the
-rays the previous main's 2 cm grid over the unscaled footprint would have cast.
+load); rays cast (supports and the up-axis test, counted at trimesh's embree intersector);
+"rays before", the rays an unbounded 2 cm support grid over the unscaled footprint would cast.
+Measured figures: README, "Loading real furniture meshes".
 """
 
 from __future__ import annotations

@@ -1,5 +1,5 @@
-"""The motion-task table (issue 7 section 4): text-to-motion, trajectory control, inpainting and
-editing, one markdown document and one JSON; the same as `msq evaluate-tasks`.
+"""The motion-task table: text-to-motion, trajectory control, inpainting and editing, one
+markdown document and one JSON; the same as `msq evaluate-tasks`.
 
     python tools/eval_motion_tasks.py checkpoint=checkpoints/msq-t2m \
         edit_checkpoint=checkpoints/msq-edit out=outputs/eval/motion_tasks threads=1

@@ -39,6 +39,8 @@ class DemoConfig:
     seed: int = 0
     generator: str = "control"
     hooks: list[str] = field(default_factory=list)
+    affordance: str = "model"
+    affordance_checkpoint: str = "checkpoints/affordance"
     width: int = 640
     height: int = 480
     camera: str = "threequarter"
@@ -71,20 +73,23 @@ def _per_joint_error_mm(a: np.ndarray, b: np.ndarray) -> dict[str, float]:
 def run_scene_demo(cfg: DemoConfig, out: Path) -> tuple[dict, Any]:
     """Stage 1: the pipeline on `cfg.room` and `cfg.instruction`, rendered and exported."""
     from hsi.export import export
-    from hsi.pipeline import PipelineConfig, run
+    from hsi.pipeline import run
     from hsi.render.config import render_config
     from hsi.render.renderer import render_motion
+    from msq_hsi.atomic import writable_dir
 
-    result = run(PipelineConfig(scene=cfg.room, text=cfg.instruction, loader=cfg.loader,
-                                start=list(cfg.start), seed=cfg.seed, generator=cfg.generator,
-                                hooks=list(cfg.hooks), checkpoint=cfg.tasks_checkpoint
-                                or "checkpoints/msq-t2m"))
+    result = run(_pipeline_config(cfg))
+    writable_dir(out)  # the scene stage has its motion: the output folder can be made now
     motion, figures = result.motions[0], result.scores[0]
     render = render_config([f"width={cfg.width}", f"height={cfg.height}"])
     video = render_motion(motion, result.scene, camera=cfg.camera, out=out / "scene.mp4",
                           config=render, sheet=out / "scene_sheet.png",
                           target=result.grounding.target_id, text=motion.text, progress=False)
     files = export(motion, result.scene, out, scores=figures, name="scene_motion")
+    names = [video.name, "scene_sheet.png", *(p.name for p in files.values())]
+    stage1 = _affordance_picture(result, out / "affordance.png")
+    if stage1 is not None:
+        names.append("affordance.png")
     g, plan = result.grounding, result.plan.to_dict()
     summary = {
         "room": cfg.room, "instruction": cfg.instruction, "understood": g.to_dict(),
@@ -95,9 +100,28 @@ def run_scene_demo(cfg: DemoConfig, out: Path) -> tuple[dict, Any]:
         "generator": cfg.generator, "hooks": result.hooks,
         "scores": {k: float(v) for k, v in figures.items()},
         "timings_s": {k: round(v, 3) for k, v in result.timings.items()},
-        "files": sorted([video.name, "scene_sheet.png", *(p.name for p in files.values())]),
+        "affordance": stage1,
+        "files": sorted(names),
     }
     return summary, result
+
+
+def _affordance_picture(result: Any, path: Path) -> dict | None:
+    """Stage 1's map of the request drawn to `path` (the scene's crop points coloured by each
+    channel, the target outlined) and where it points; None without a scene condition."""
+    from hsi.generate_report import condition_summary
+    from hsi.render.map_view import render_map
+    from scenes.crop import apply_transform, invert
+
+    cond = result.condition
+    if cond is None:
+        return None
+    points = apply_transform(invert(cond.matrix), cond.points.xyz.astype(np.float64))
+    target = result.grounding.target_id
+    outline = points[cond.points.instance == target] if target is not None else None
+    render_map(points, cond.map, path, outline,
+               title=f"{result.grounding.text}  ({result.scene.name})")
+    return condition_summary(result)
 
 
 def run_engine_demo(cfg: DemoConfig, result: Any, out: Path) -> dict:
@@ -137,20 +161,71 @@ def run_demo(cfg: DemoConfig) -> dict:
         take = Path(cfg.take)
         if not take.is_file():
             raise FileNotFoundError(f"take={take}: no such motion file")
+    elif cfg.data_root and not Path(cfg.data_root).expanduser().is_dir():
+        # a folder the user names must exist; only the default one may be absent (skipped)
+        raise FileNotFoundError(f"data_root={cfg.data_root}: no such folder (the real-data "
+                                "folder, holding cmu/131_01.bvh; null = $MSQ_HSI_DATA or "
+                                "../shared/data)")
     else:
         try:
             take = _default_take(cfg.data_root)
         except FileNotFoundError as err:
             skipped = str(err)
-    from msq_hsi.atomic import writable_dir
-
-    writable_dir(out)
+    check_demo(cfg)
+    if take is not None:  # an unreadable take: said now, not after the first stages wrote
+        read_motion(take, asf=cfg.asf, fps=cfg.fps)
     scene, result = run_scene_demo(cfg, out)
     summary = {"scene": scene, "engine": run_engine_demo(cfg, result, out)}
     summary["mocap"] = run_mocap_demo(cfg, take, out) if take else {"skipped": skipped}
     summary["tasks"] = run_motion_tasks(cfg, out)
     _write_summary(out, summary)
     return summary
+
+
+def _pipeline_config(cfg: DemoConfig) -> Any:
+    from hsi.pipeline import PipelineConfig
+
+    return PipelineConfig(scene=cfg.room, text=cfg.instruction, loader=cfg.loader,
+                          start=list(cfg.start), seed=cfg.seed, generator=cfg.generator,
+                          hooks=list(cfg.hooks), affordance=cfg.affordance,
+                          affordance_checkpoint=cfg.affordance_checkpoint,
+                          checkpoint=cfg.tasks_checkpoint
+                          or "checkpoints/msq-t2m")
+
+
+def check_demo(cfg: DemoConfig) -> None:
+    """Every setting that can be checked in a second, before the stages run: the pipeline's
+    settings and plugin names, the render settings, the output folder (created only once the
+    scene stage has its motion, so a bad room or sentence leaves nothing behind)."""
+    from hsi.plugins import get
+    from hsi.render.cameras import KINDS
+    from hsi.render.config import render_config
+    from hsi.scene_condition import check_source
+    from msq_hsi.atomic import check_folder
+
+    _pipeline_config(cfg)
+    if cfg.generator == "control" and cfg.tasks_checkpoint:
+        from hsi.generators import GeneratorError, bundle_folder
+
+        try:  # named by the demo's own key (the generator's message says checkpoint=)
+            bundle_folder({"checkpoint": cfg.tasks_checkpoint})
+        except GeneratorError as err:
+            raise GeneratorError(str(err).replace("checkpoint=", "tasks_checkpoint=", 1)) \
+                from None
+    check_source(cfg.affordance, cfg.affordance_checkpoint, None)
+    for kind, names in (("generator", [cfg.generator]), ("sampler_hook", cfg.hooks),
+                        ("scene_loader", [cfg.loader])):
+        for name in names:
+            get(kind, name)
+    if cfg.camera not in KINDS or cfg.camera == "pose":
+        raise ValueError(f"camera={cfg.camera!r}: expected one of "
+                         f"{[k for k in KINDS if k != 'pose']}")
+    render_config([f"width={cfg.width}", f"height={cfg.height}"])
+    if cfg.plot_frames < 1:
+        raise ValueError(f"plot_frames={cfg.plot_frames}: expected at least 1")
+    if cfg.fps is not None and not cfg.fps > 0:
+        raise ValueError(f"fps={cfg.fps}: expected the take's positive frame rate (or null)")
+    check_folder(cfg.out)
 
 
 def run_motion_tasks(cfg: DemoConfig, out: Path) -> dict:
@@ -228,6 +303,10 @@ def _markdown(summary: dict) -> str:
                  f"{p['fps']:g} fps: " + ", ".join(f"{n} {a}-{b}" for n, a, b in p["phases"])),
         ("generated motion", f"{sc['generator']}: {sc['frames']} frames @ {sc['fps']:g} fps"),
         ("scores (generated)", _scores(sc["scores"])),
+        ("stage 1 (affordance)", "none" if not sc.get("affordance") else
+         f"{sc['affordance']['source']}: the highest pelvis value at "
+         f"{sc['affordance']['pelvis_argmax']}, "
+         f"{'on' if sc['affordance']['on_target'] else 'not on'} the target (affordance.png)"),
         ("pipeline time", ", ".join(f"{k} {v:.2f} s" for k, v in sc["timings_s"].items())),
         ("scene outputs", ", ".join(sc["files"])),
     ]

@@ -128,17 +128,18 @@ def check_pose(pose: np.ndarray) -> np.ndarray:
     return p
 
 
-def look_at(eye: np.ndarray, target: np.ndarray, up: np.ndarray = (0, 0, 1)) -> np.ndarray:
+def look_at(eye: np.ndarray, target: np.ndarray, up: np.ndarray = (0, 0, 1),
+            target_key: str = "target") -> np.ndarray:
     """`(4, 4)` camera-to-world pose at `eye` (3,) looking at `target` (3,), image up towards
-    `up` (3,)."""
+    `up` (3,). `target_key`: what messages call the target (the render config's `look_at`)."""
     eye, target, up = (np.asarray(v, dtype=np.float64).reshape(-1) for v in (eye, target, up))
-    for name, v in (("eye", eye), ("target", target), ("up", up)):
+    for name, v in (("eye", eye), (target_key, target), ("up", up)):
         if v.shape != (3,) or not np.isfinite(v).all():
             raise CameraError(f"camera {name} must be 3 finite numbers, got {v}")
     forward = target - eye
     dist = np.linalg.norm(forward)
     if dist < 1e-9:
-        raise CameraError(f"camera eye and target coincide at {eye}: no view direction")
+        raise CameraError(f"camera eye and {target_key} coincide at {eye}: no view direction")
     forward /= dist
     right = np.cross(forward, up)
     if np.linalg.norm(right) < 1e-9 * max(np.linalg.norm(up), 1e-12):
@@ -294,7 +295,7 @@ def make_camera(kind: str, joints: np.ndarray, k: Intrinsics, *, fps: float = 30
         if pose is not None:
             return CameraTrack(k, check_pose(pose), kind)
         if eye is None or target is None:
-            raise CameraError("camera=pose needs a pose (16 numbers, camera-to-world) or both "
-                              "eye and target")
-        return CameraTrack(k, look_at(eye, target, up), kind)
+            raise CameraError("camera=pose needs pose= (16 numbers, camera-to-world) or both "
+                              "eye=[x,y,z] and look_at=[x,y,z]")
+        return CameraTrack(k, look_at(eye, target, up, target_key="look_at"), kind)
     raise CameraError(f"unknown camera kind {kind!r}; one of {', '.join(KINDS)}")

@@ -6,7 +6,7 @@ frame. The drawing modules (`hsi.render.gl`, `hsi.render.overlay`) and the publi
 from __future__ import annotations
 
 from collections.abc import Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, fields
 from typing import Any
 
 import numpy as np
@@ -33,6 +33,21 @@ class Colours:
     skeleton: list[float] = field(default_factory=lambda: [0.10, 0.10, 0.10])
     caption_text: list[float] = field(default_factory=lambda: [1.0, 1.0, 1.0])
     caption_band: list[float] = field(default_factory=lambda: [0.0, 0.0, 0.0, 0.55])
+
+    def __post_init__(self) -> None:
+        # a colour of the wrong length used to render without complaint (numpy broadcast a
+        # 2-list or a 1-list), and values past 1 wrap around in the 8-bit frames
+        for f in fields(self):
+            value = getattr(self, f.name)
+            if f.name == "target_strength":
+                if not 0.0 <= value <= 1.0:
+                    raise RenderError(f"colours.target_strength={value}: expected a share in "
+                                      "[0, 1]")
+                continue
+            n = 4 if f.name == "caption_band" else 3
+            if len(value) != n or not all(0.0 <= v <= 1.0 for v in value):
+                raise RenderError(f"colours.{f.name}={list(value)}: expected "
+                                  f"{'[r, g, b, a]' if n == 4 else '[r, g, b]'} in [0, 1]")
 
 
 @dataclass

@@ -1,7 +1,7 @@
 """The pyrender scenes of one `hsi.render.renderer` job (`_GL`): the full render (scene mesh +
 bodies) and the fast path (bodies only, composited over the scene rendered once;
-`hsi.render.renderer`'s module docstring explains it and its measured error), with their camera and
-lights.
+`hsi.render.renderer`'s module docstring explains it; its measured error is in README,
+"Rendering and export"), with their camera and lights.
 
 pyrender is imported only when a job's scenes are built, never at import time.
 """

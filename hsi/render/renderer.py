@@ -18,10 +18,9 @@ the principal point is shifted by the window's offset), as RGBA so the multisamp
 coverage is kept, and composites them where they are nearer than the scene. Lighting has no
 shadows, so a body never changes how the scene looks, and the composite equals the full render
 except where a body edge meets a nearer scene edge inside one pixel (one depth sample decides
-that pixel). Measured (EGL/llvmpipe, 160x120 and 640x480, a walk in the demo living room;
-tests/hsi/test_render.py checks it): mean |fast - full| <= 0.01 / 255, <= 0.04 % of pixels off
-by more than 10 / 255.
-OSMesa renders single-sampled RGB (no anti-aliasing): there the two paths agree exactly.
+that pixel). Tested in tests/hsi/render/test_renderer.py; measured figures: README, "Rendering
+and export". OSMesa renders single-sampled RGB (no anti-aliasing): there the two paths agree
+exactly.
 """
 
 from __future__ import annotations
@@ -30,6 +29,7 @@ import os
 import sys
 import tempfile
 from collections.abc import Iterator
+from dataclasses import dataclass, fields
 from pathlib import Path
 from typing import Any
 
@@ -42,7 +42,22 @@ from hsi.render.gl import _GL, ZNEAR
 from hsi.render.overlay import caption_layer, draw_overlays
 from msq.motion import Motion
 
-COMMAND_KEYS = ("motion", "scene", "out", "sheet", "target", "gt", "text", "loader")
+
+@dataclass
+class RenderCommand:
+    """The `hsi render` keys beside the render options of configs/render/default.yaml."""
+
+    motion: str | None = None    # required: a motion file (.npz, .bvh, HumanML3D .npy)
+    scene: str | None = None     # required: demo:<name>, .scene.npz, layout .json, mesh, ScanNet
+    out: str = "result.mp4"      # .mp4, .gif, or a folder / %06d.png pattern of PNG frames
+    sheet: str | None = None     # also a contact-sheet PNG of 8 frames here
+    target: str | None = None    # instance id or label of the object to tint
+    gt: str | None = None        # a second motion, drawn in the ground-truth colour
+    text: str | None = None      # the caption; null = the motion's text
+    loader: str = "auto"         # scene_loader plugin (auto: by the scene's form)
+
+
+COMMAND_KEYS = tuple(f.name for f in fields(RenderCommand))
 
 
 # -- inputs ------------------------------------------------------------------------------------
@@ -171,12 +186,19 @@ def render_frames(motion: Any, scene: Any, camera: Any = None,
     return _generate(job)
 
 
-def _check_output(out: Path) -> None:
-    """Fail before rendering if `out`'s folder cannot take a new file (a real create, which
-    also catches read-only mounts and root on a read-only file system)."""
+def _check_output(out: Path, video: bool = True) -> None:
+    """Fail before rendering if `out` is no video target `write_video` writes, or its folder
+    cannot take a new file (a real create, which also catches read-only mounts and root on a
+    read-only file system)."""
+    if video:
+        from hsi.render.video_writer import output_kind
+
+        output_kind(out)
     folder = out if (out.suffix == "" or out.is_dir()) else out.parent
     while not folder.exists() and folder != folder.parent:
         folder = folder.parent
+    if not folder.is_dir():
+        raise PermissionError(f"cannot write {out}: {folder} is a file, not a folder")
     try:
         fd, probe = tempfile.mkstemp(prefix=".hsi-render-", dir=folder)
         os.close(fd)
@@ -195,8 +217,9 @@ def render_motion(motion: Any, scene: Any, camera: Any = None, out: str | os.Pat
     `render_frames`. `sheet`: also write a contact-sheet PNG of `sheet_frames` evenly spaced frames
     there."""
     out = Path(out)
-    for path in (out, *([Path(sheet)] if sheet else [])):
-        _check_output(path)
+    _check_output(out)
+    if sheet:
+        _check_output(Path(sheet), video=False)
     job = prepare(motion, scene, camera, config, **options)
     select_backend(job.cfg.backend)
     return _write(job, out, progress, sheet, sheet_frames)
@@ -230,29 +253,26 @@ def _write(job: RenderJob, out: Path, progress: bool = True,
 def main(overrides: list[str]) -> Path:
     """`hsi render motion=M.npz|.bvh|.npy scene=S [loader=auto] [camera=...] [out=result.mp4]
     [target=...] [gt=G.npz] [text=...] [sheet=SHEET.png] [render options, e.g. width=320 or
-    render.width=320]`."""
-    from msq.config import ConfigError
+    render.width=320]`; the keys of `RenderCommand` are taken verbatim."""
+    from msq.config import ConfigError, compose
 
-    cmd: dict[str, str] = {}
-    rest = []
-    for o in overrides:
-        key, _, value = o.partition("=")
-        if key.lstrip("+") in COMMAND_KEYS:
-            cmd[key.lstrip("+")] = value
-        else:
-            rest.append(o)
-    missing = [k for k in ("motion", "scene") if not cmd.get(k)]
+    ours = [o for o in overrides if o.partition("=")[0].lstrip("+") in COMMAND_KEYS]
+    rest = [o for o in overrides if o not in ours]
+    cmd = compose(None, [o.lstrip("+") for o in ours], RenderCommand, name="hsi render")
+    missing = [k for k in ("motion", "scene") if not getattr(cmd, k)]
     if missing:
         raise ConfigError(f"hsi render needs {' and '.join(f'{k}=...' for k in missing)}")
     cfg = render_config(rest)
-    out = Path(cmd.get("out") or "result.mp4")
-    sheet = cmd.get("sheet") or None
+    out = Path(cmd.out or "result.mp4")
+    sheet = cmd.sheet or None
+    if sheet and Path(sheet).suffix.lower() != ".png":
+        raise RenderError(f"sheet={sheet}: a contact sheet is written as .png")
     try:
-        for path in (out, *([Path(sheet)] if sheet else [])):
-            _check_output(path)
-        job = prepare(cmd["motion"], cmd["scene"], None, cfg, target=cmd.get("target"),
-                      gt=cmd.get("gt"), text=cmd.get("text"),
-                      loader=cmd.get("loader") or "auto")
+        _check_output(out)
+        if sheet:
+            _check_output(Path(sheet), video=False)
+        job = prepare(cmd.motion, cmd.scene, None, cfg, target=cmd.target, gt=cmd.gt,
+                      text=cmd.text, loader=cmd.loader or "auto")
         backend = select_backend(cfg.backend)
         print(f"hsi render: OpenGL backend {backend.name} ({backend.renderer}; "
               f"{backend.reason})", file=sys.stderr)

@@ -81,6 +81,12 @@ def _target(path: str | os.PathLike) -> _Target:
                      f"(frames/) or a PNG pattern (frames/%06d.png)")
 
 
+def output_kind(path: str | os.PathLike) -> str:
+    """"mp4", "gif" or "png" (a folder or pattern of frames) for a video target; VideoError for
+    anything `write_video` cannot write (checked before any frame is rendered)."""
+    return _target(path).kind
+
+
 def _check_writable(folder: Path) -> None:
     """Raise PermissionError naming `folder` (or its first existing ancestor) if we cannot
     create files there; checked before any frame is consumed."""

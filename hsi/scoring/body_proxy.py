@@ -11,8 +11,9 @@ then sits 0.10 m above it, as `msq.skeleton.standing_height` assumes). The foot 
 radius above the ankle -> toe line: the project's motions put the sole on the foot joints (a
 take's lowest foot joint is the floor, msq.io.load_bvh and HumanML3D), so a flat foot's proxy
 touches the floor instead of sinking 4.5 cm into it. The radii were tuned so that the T-pose of
-an adult 1.66 m tall (`tpose_joints()`) has a proxy volume of about 70 litres (70.9 l counted on
-a 5 mm grid; tests/hsi/test_body.py checks 65-75 l on a 1 cm grid; adults have about 1 l/kg).
+an adult 1.66 m tall (`tpose_joints()`) has a proxy volume of about 70 litres (adults have about
+1 l/kg; tests/hsi/scoring/test_body_proxy.py checks 65-75 l on a 1 cm grid; the measured volume
+is in README, "Scenes and scoring").
 
 | capsule | from -> to | radius (m) |
 |---|---|---|

@@ -89,27 +89,18 @@ def run_score(cfg: ScoreCommandConfig) -> dict[str, Any]:
     return result
 
 
-# free-form values (paths, "demo:living_room", sentences) that bypass hydra's override grammar;
-# `scene=` would also collide with the `scene` config group (configs/scene/)
-COMMAND_KEYS = ("motion", "scene", "target", "action", "json", "loader")
-
-
 def main(overrides: list[str]) -> dict[str, Any]:
-    """`hsi score motion=M.npz scene=SCENE [target=..] [action=..] [json=..] [option=value]`."""
+    """`hsi score motion=M.npz scene=SCENE [target=..] [action=..] [json=..] [option=value]`;
+    the str keys (motion, scene, target, action, json, loader) are taken verbatim."""
     from msq.config import ConfigError, compose
+    from msq_hsi.atomic import check_output
 
-    direct: dict[str, str] = {}
-    rest = []
-    for item in overrides:
-        key, eq, value = item.partition("=")
-        if eq and key.lstrip("+") in COMMAND_KEYS:
-            direct[key.lstrip("+")] = value
-        else:
-            rest.append(item)
-    cfg = compose("score", rest, ScoreCommandConfig)
-    for key, value in direct.items():
-        setattr(cfg, key, value)
+    cfg = compose("score", overrides, ScoreCommandConfig)
     missing = [k for k in ("motion", "scene") if not getattr(cfg, k)]
     if missing:
         raise ConfigError(f"hsi score needs {' and '.join(f'{k}=...' for k in missing)}")
+    if cfg.json:
+        check_output(cfg.json, "json", (".json",))
+    if cfg.num_points < 1:
+        raise ConfigError(f"num_points={cfg.num_points}: expected at least 1 scene point")
     return run_score(cfg)

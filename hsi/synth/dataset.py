@@ -44,7 +44,7 @@ import numpy as np
 
 from hsi.synth.config import ACTIONS, SynthConfig, SynthError, synth_config
 from hsi.synth.sampler import sample_rng, sample_scene
-from msq_hsi.atomic import atomic_path, write_atomic
+from msq_hsi.atomic import atomic_path, writable_dir, write_atomic
 
 FORMAT = "msq-hsi-synth/1"
 _ZIP_TIME = (1980, 1, 1, 0, 0, 0)
@@ -149,8 +149,18 @@ def _align_config(cfg: SynthConfig) -> Any:
 
     try:
         return AlignConfig.load({**asdict(AlignConfig.load("align")), **cfg.align})
-    except (KeyError, TypeError) as err:
-        raise SynthError(f"align: {err}") from None
+    except (KeyError, TypeError, ValueError) as err:
+        raise SynthError(f"align: {err.args[0] if err.args else err}") from None
+
+
+def _room_config(cfg: SynthConfig) -> Any:
+    """The scene generator's settings (`generator=`), checked before anything is written."""
+    from scenes.procedural import room_config
+
+    try:
+        return room_config(cfg.generator)
+    except (KeyError, TypeError, ValueError) as err:
+        raise SynthError(f"generator: {err.args[0] if err.args else err}") from None
 
 
 def _write_sample(root: Path, cfg: SynthConfig, index: int, k: int, scene: Any, placement: Any,
@@ -206,7 +216,15 @@ def _manifest(root: Path, cfg: SynthConfig) -> dict[str, Any]:
         for name in ("annotation.csv", "stats.json"):
             (root / name).unlink(missing_ok=True)
         return fresh
-    old = json.loads(path.read_text())
+    try:
+        old = json.loads(path.read_text())
+    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as err:
+        raise SynthError(f"{path}: not a readable manifest ({err}); pass overwrite=true to "
+                         "start the dataset afresh or pick another out=") from None
+    if not isinstance(old, dict) or not isinstance(old.get("completed", {}), dict):
+        raise SynthError(f"{path}: not a manifest of `hsi synth` (expected a JSON object with "
+                         "\"format\", \"config\" and \"completed\"); pass overwrite=true to start "
+                         "afresh or pick another out=")
     if old.get("format") != FORMAT or old.get("config") != fresh["config"]:
         diff = sorted(k for k in fresh["config"] if old.get("config", {}).get(k)
                       != fresh["config"][k])
@@ -221,7 +239,8 @@ def generate(cfg: SynthConfig) -> dict[str, Any]:
 
     root = Path(cfg.out)
     _align_config(cfg)  # bad align keys fail here, not in every worker
-    root.mkdir(parents=True, exist_ok=True)
+    _room_config(cfg)   # and bad scene generator settings
+    writable_dir(root)  # a file in the way or a read-only folder: one clear error
     manifest = _manifest(root, cfg)
     done = manifest["completed"]
     todo = [i for i in range(cfg.n_scenes) if scene_id_of(i) not in done

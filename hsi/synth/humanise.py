@@ -313,3 +313,49 @@ __all__ = ["ANNOTATION_FIELDS", "AffordMotionDataset", "Annotation", "DatasetErr
            "HumaniseDataset", "Sample", "SmplxParams", "SynthDataset", "load_annotated_scene",
            "read_annotations", "read_humanise_motion", "smplx_joints", "smplx_model_file",
            "translate_scene", "write_annotations", "write_humanise_motion"]
+
+
+# -- which reader for a folder ------------------------------------------------------------------
+FORMATS = ("synth", "afford_motion", "humanise")
+
+
+def detect_format(root: str | os.PathLike, key: str = "data") -> str:
+    """The format of the dataset folder `root` (its files decide, in the order of `FORMATS`),
+    or an error saying what was looked for; `key` names the argument in the message."""
+    root = Path(root)
+    if not root.is_dir():
+        raise FileNotFoundError(f"{key}={root}: " + ("is a file; expected a dataset folder"
+                                                     if root.exists() else "no such folder"))
+    if (root / "manifest.json").is_file() and (root / "annotation.csv").is_file():
+        return "synth"
+    if (root / "motions_pos").is_dir() and any((root / n).is_file() for n in
+                                               ("annotations.csv", "annotation.csv")):
+        return "afford_motion"
+    if (root / "annotation.csv").is_file() and (root / "motions").is_dir():
+        return "humanise"
+    raise DatasetError(
+        f"{key}={root}: not a dataset folder this project reads; it knows {', '.join(FORMATS)}: "
+        "synth (manifest.json + annotation.csv + motions/*.npz, from `hsi synth`), afford_motion "
+        "(annotations.csv + motions_pos/*.npy) and humanise (annotation.csv + motions/*.pkl)")
+
+
+def open_dataset(root: str | os.PathLike, fmt: str = "auto", split: str = "test", *,
+                 scannet: str | None = None, smplx: str | None = None,
+                 allow_pickle: bool = False, scene_cache: int = 4, key: str = "data") -> Any:
+    """The reader of the dataset at `root`: `fmt` "auto" (`detect_format`), "synth"
+    (`SynthDataset`; split train / val / test / all), "afford_motion" or "humanise" (the real
+    sets: split train / test / all by ScanNet scene number; `scannet=` the ScanNet scans, and
+    for the HUMANISE release the SMPL-X folder `smplx=` and `allow_pickle=true`)."""
+    root = Path(root)
+    fmt = detect_format(root, key) if fmt == "auto" else fmt
+    if fmt not in FORMATS:
+        raise DatasetError(f"format={fmt!r}: expected auto or one of {list(FORMATS)}")
+    if fmt == "synth":
+        return SynthDataset(root, split, scene_cache=scene_cache)
+    if not scannet:
+        raise DatasetError(f"{key}={root} is {fmt}: pass scannet=DIR, the ScanNet scans its "
+                           "scenes come from")
+    if fmt == "afford_motion":
+        return AffordMotionDataset(root, scannet, split=split, scene_cache=scene_cache)
+    return HumaniseDataset(root, scannet, smplx, split=split, allow_pickle=allow_pickle,
+                           scene_cache=scene_cache)

@@ -8,18 +8,19 @@ pelvis: it turns a quarter turn (towards the head end), lies back (pelvis pitch 
 the trunk along the head direction, belly up) and swings the legs up onto the surface; the pelvis
 slides in from the edge to `inset` (0.3-0.45 m, at most the middle) and along to where the head
 joint ends `head_gap` (0.2-0.3 m) from the head end. Lying, the lowest trunk joint (spine1 ..
-neck) is `BACK_CLEARANCE` above the surface (140_09 on the floor: pelvis 0.064 m, spine 0.06-0.08
-m above its floor), the head rests on a pillow (neck bent forward), and the legs lie straight
-when the surface is long enough, else with the knees up (a short sofa).
+neck) is `BACK_CLEARANCE` above the surface (0.06 m: lying on its floor, the real take 140_09
+has its pelvis 0.064 m and its spine 0.06-0.08 m above it), the head rests on a pillow (neck
+bent forward), and the legs lie straight when the surface is long enough, else with the knees up
+(a short sofa).
 
 Getting up is a rise of its own, not the lie-down reversed: the trunk comes up (pitch -90 to
-+15..25 degrees over `sit_up` s, 10-90 % in about half of it: 140_09 measures 1.03 s from the
-floor) while the legs swing off the edge first and down to the floor (their momentum helps the
-trunk up), a short pause seated on the edge, then `hsi.synth.sit`'s stand-up. The feet are
-planted from touchdown to the end. Differences from 140_09, which rises from the floor: there the
-legs stay on the ground (a sit-up, then a squat and a stand from the floor, 3.4 s from the trunk
-raise to the stand); from a bed the trunk raise turns the body a quarter turn as the legs drop,
-and the stand is from a seat at the surface height, so it needs less forward lean.
++15..25 degrees over `sit_up` s, 10-90 % in about half of it, to match 140_09's 1.03 s trunk
+raise from the floor) while the legs swing off the edge first and down to the floor (their
+momentum helps the trunk up), a short pause seated on the edge, then `hsi.synth.sit`'s stand-up.
+The feet are planted from touchdown to the end. Differences from 140_09, which rises from the
+floor: there the legs stay on the ground (a sit-up, then a squat and a stand from the floor);
+from a bed the trunk raise turns the body a quarter turn as the legs drop, and the stand is from
+a seat at the surface height, so it needs less forward lean.
 """
 
 from __future__ import annotations

@@ -26,18 +26,18 @@ Definitions (the same for real and synthetic motions):
   which the synthesis uses too (`hsi.synth.sit.HIP_CLEARANCE`).
 - trunk raise (getting up from lying): 10-90 % time of the trunk pitch from the lying level to
   vertical (0 degrees).
-- skeleton offset: upright, the CMU skeleton reads ~9 degrees more forward lean than the
-  synthesis body in the same activity (walking: 131_01 / 131_02 median +7.9 / +10.0, synthetic
-  walks about 0; the CMU neck joint sits further forward of its root); lying flat both read -87.
-  The bench subtracts that offset (`lean_offset`, measured at run time) from the real upright
-  leans (descent, rise, seated, the stand after getting up) before comparing.
+- skeleton offset: upright, the CMU skeleton reads more forward lean than the synthesis body in
+  the same activity (the CMU neck joint sits further forward of its root); lying flat both read
+  the same. The bench subtracts that offset (`lean_offset`, measured at run time on the walking
+  takes; figures: README, "The data engine") from the real upright leans (descent, rise, seated,
+  the stand after getting up) before comparing.
 - compared in the bench with tolerances: durations +-25 %, angles +-8 degrees, heights +-3 cm
   around the real values (one take each: its measurement spread and the variation between
   people are not in the data). Not compared: the heights above the lying surface and the final
   pelvis rise of 140_09, which lies on the floor (a squat, then a stand from the floor) while
-  the synthesis lies on a mattress and stands from its edge; the synthetic pelvis sits ~3.6 cm
-  above its lumbar joint when lying (the SMPL-like lumbar curve), the CMU root level with it,
-  and the synthetic head rests on a pillow.
+  the synthesis lies on a mattress and stands from its edge; the synthetic pelvis sits above its
+  lumbar joint when lying (the SMPL-like lumbar curve), the CMU root level with it, and the
+  synthetic head rests on a pillow.
 
 Real takes (../shared/data/cmu, SOURCES.md) and their true frame rates (`REAL_FPS`):
 - 19_14 (runs, sits down, stands up; the header says 120): 60 fps. At 120 fps its run would have

@@ -7,12 +7,13 @@ facing the support's facing, ankles `foot_ahead` (0.08-0.18 m) in front of the f
 shuffles there in 2-3 steps (`posing.step_turn`). Seated, the pelvis is `pelvis_back`
 (0.13-0.20 m) behind the front edge, clamped inside the rectangle, and its height puts the hip
 joints `HIP_CLEARANCE` above the seat: the pelvis joint of this body sits `hip_drop` (8.8 cm at
-1.70 m) above the hips, so it ends 0.16-0.18 m above the seat (the issue's 0.08-0.12 m holds
-for a pelvis joint at hip level; the CMU and SMPL pelvis joints sit ~10 cm above the hips,
-19_14 measures 0.20 m, 74_12 0.18 m with the same clearance: `hsi.synth.realism`). On a high
-seat (a bar stool) the feet are drawn in under the front edge and the body perches nearer the
-edge so the feet still reach the floor (ValueError when they cannot). The feet stay planted
-from the end of the turn to the end of the clip (ankles constant: zero sliding).
+1.70 m) above the hips, so it ends 0.16-0.18 m above the seat (a pelvis 0.08-0.12 m above the
+seat holds only for a pelvis joint at hip level; the CMU and SMPL pelvis joints sit ~10 cm above
+the hips, and with the same clearance 19_14's pelvis is 0.20 m above its seat, 74_12's 0.18 m:
+`hsi.synth.realism`). On a high seat (a bar stool) the feet are drawn in under the front edge and
+the body perches nearer the edge so the feet still reach the floor (ValueError when they
+cannot). The feet stay planted from the end of the turn to the end of the clip (ankles constant:
+zero sliding).
 
 Timing (`SitPlan`, seconds, all scaled by `pace`): sit down = lower over `descent` (hips go back
 first, down from 10 % of it; the trunk leans forward to `lean_descent` at 75 %, the pelvis tips

@@ -1,5 +1,5 @@
-"""Measuring quality (issue 7 section 4): a small contrastive text-motion evaluator trained here
-(the HumanML3D evaluator's weights are not available) and the metrics computed with it."""
+"""Measuring quality: a small contrastive text-motion evaluator trained here (the HumanML3D
+evaluator's weights are not available) and the metrics computed with it."""
 
 from msq.eval.evaluator import Evaluator
 from msq.eval.model import EvaluatorConfig, TextMotionEvaluator

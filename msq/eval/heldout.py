@@ -33,7 +33,7 @@ def load_heldout(folder: str, limit: int | None = None, max_frames: int = 196,
     from msq.train.data import load_motion_folder
 
     rep, out = get_representation("h3d263", fps=fps), HeldOut([], [], [], [])
-    for m in load_motion_folder(folder, limit):
+    for m in load_motion_folder(folder, limit, "tools/make_caption_corpus.py"):
         caps = [c.strip() for c in m.text.split("\n") if c.strip()]
         joints = m.resample(fps).joints[:max_frames]
         if not caps or len(joints) < 9:

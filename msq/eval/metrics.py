@@ -1,5 +1,5 @@
-"""Generation metrics in the evaluator's embedding space (issue 7 section 4); the ones on joints
-(MPJPE, foot skating) are msq.metrics.
+"""Generation metrics in the evaluator's embedding space; the ones on joints (MPJPE, foot
+skating) are msq.metrics.
 
 All functions are pure: numpy arrays in, floats (or dicts of floats) out; randomness only through
 an explicit `rng` (`np.random.Generator`) so a number can be reproduced from its seed.

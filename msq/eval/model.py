@@ -38,6 +38,7 @@ from msq.checkpoint import (
     read_section,
     save_pretrained,
 )
+from msq_hsi.paths import checkpoint_path
 
 EVALUATOR_FORMAT = FolderFormat(
     "msq-eval", "evaluator",
@@ -187,6 +188,7 @@ def save_evaluator(model: TextMotionEvaluator, directory: str | os.PathLike,
 def load_evaluator(directory: str | os.PathLike) -> tuple[TextMotionEvaluator, dict[str, Any]]:
     """The network (eval mode, CPU) and the whole config.json payload; CheckpointError (or
     MissingCheckpointFile) names the file and what was expected."""
+    directory = checkpoint_path(directory)
     payload = read_config(directory, EVALUATOR_FORMAT)
     cfg_path = Path(directory) / CONFIG_NAME
     raw = read_section(payload, "config", [f.name for f in fields(EvaluatorConfig)], cfg_path)

@@ -1,6 +1,6 @@
-"""The motion-task table (issue 7 section 4): text-to-motion, trajectory control, inpainting and
-editing of a trained bundle, scored with the evaluator (`msq.eval.Evaluator`) against held-out
-data, written as OUT.json (every figure) and OUT.md (one table per task), `msq evaluate-tasks`.
+"""The motion-task table: text-to-motion, trajectory control, inpainting and editing of a
+trained bundle, scored with the evaluator (`msq.eval.Evaluator`) against held-out data, written
+as OUT.json (every figure) and OUT.md (one table per task), `msq evaluate-tasks`.
 
     cfg = tasks_config(["checkpoint=checkpoints/msq-t2m", "limit=64"])
     result = run(cfg)               # {"sections": {...}, "machine": ..., ...}; files written
@@ -35,6 +35,7 @@ from msq.eval import metrics as M
 from msq.eval.heldout import HeldOut, load_heldout, load_triplets, subset
 from msq.metrics import mpjpe
 from msq_hsi.atomic import write_atomic
+from msq_hsi.paths import checkpoint_path
 
 SECTIONS = ("t2m", "control", "inpaint", "edit")
 INPAINT_MODES = ("prefix", "suffix", "inbetween", "upper", "lower")
@@ -92,13 +93,15 @@ def check_config(cfg: TasksEvalConfig) -> None:
     need = [("checkpoint", cfg.checkpoint, "config.json", "a generator bundle"),
             ("evaluator", cfg.evaluator, "config.json",
              "an evaluator (python -m msq.eval.train_evaluator)"),
-            ("heldout", cfg.heldout, None, "a folder of captioned Motion NPZ")]
+            ("heldout", cfg.heldout, None,
+             "a folder of captioned Motion NPZ (tools/make_caption_corpus.py)")]
     if "edit" in cfg.sections and cfg.edit_checkpoint is not None:
         need += [("edit_checkpoint", cfg.edit_checkpoint, "config.json",
                   "an edit bundle (or edit_checkpoint=null to skip editing)"),
-                 ("edits_heldout", cfg.edits_heldout, None, "a folder of edit-triplet NPZ")]
+                 ("edits_heldout", cfg.edits_heldout, None,
+                  "a folder of edit-triplet NPZ (tools/make_edit_corpus.py)")]
     for key, path, inner, what in need:
-        p = Path(path)
+        p = checkpoint_path(path) if inner else Path(path)
         if not p.is_dir() or (inner and not (p / inner).is_file()):
             raise ConfigError(f"{key}={path}: not found; expected {what}"
                               + (f" (a folder with {inner})" if inner else ""))
@@ -117,6 +120,14 @@ def check_config(cfg: TasksEvalConfig) -> None:
                                 ("control_root", cfg.control_root, ROOTS)):
         if value not in allowed:
             raise ConfigError(f"{key}={value!r}: expected one of {list(allowed)}")
+    for key in ("temperature", "cfg_scale", "edit_cfg"):
+        if not getattr(cfg, key) >= 0:
+            raise ConfigError(f"{key}={getattr(cfg, key)}: expected a number >= 0")
+    if cfg.threads < 0:
+        raise ConfigError(f"threads={cfg.threads}: expected >= 0 (0 = torch's default)")
+    from msq_hsi.atomic import check_output
+
+    check_output(f"{cfg.out}.json", "out")  # OUT.json and OUT.md: checked before any work
     if cfg.mm_texts < 1 or cfg.mm_gens < 2:
         raise ConfigError(f"mm_texts={cfg.mm_texts} mm_gens={cfg.mm_gens}: MultiModality needs "
                           "at least 1 text and 2 generations")

@@ -33,6 +33,8 @@ from msq.eval.model import EvaluatorConfig, TextMotionEvaluator
 from msq.train import data as D
 from msq.train import loop as L
 
+CAPTION_TOOL = "tools/make_caption_corpus.py"  # makes the captioned folders
+
 
 @dataclass
 class EvalTrainConfig:
@@ -79,7 +81,8 @@ class CaptionedSet:
 
 def load_captioned(folder: str, cfg: EvalTrainConfig, encoder) -> CaptionedSet:
     """Motions of `folder` with at least one caption, as h3d263 at the evaluator's fps."""
-    motions = [m for m in D.load_motion_folder(folder, cfg.data_limit) if m.text.strip()]
+    motions = [m for m in D.load_motion_folder(folder, cfg.data_limit, CAPTION_TOOL)
+               if m.text.strip()]
     if not motions:
         raise ValueError(f"{folder}: no motion has a caption in its `text`")
     caps = {m.meta["name"]: [c.strip() for c in m.text.split("\n") if c.strip()]
@@ -135,6 +138,15 @@ def train(cfg: EvalTrainConfig) -> Path:
     """Train (or resume) the evaluator; returns the exported folder (`out` when complete)."""
     t_start = time.perf_counter()
     L.check_settings(cfg)
+    L.check_fields(cfg, positive=("max_frames", "eval_repeats"))
+    L.check_fields(cfg.model, "model.", positive=("fps", "width", "blocks", "kernel",
+                                                   "text_hidden", "embed_dim", "temperature"),
+                   non_negative=("downsample_blocks", "std_floor"), fractions=("dropout",))
+    for key in ("data", "heldout"):  # both folders exist before the text model is loaded
+        folder = getattr(cfg, key)
+        if folder and not Path(folder).is_dir():
+            raise FileNotFoundError(f"motion folder not found: {folder} (make one with "
+                                    f"{CAPTION_TOOL} --out FOLDER)")
     if cfg.threads:
         torch.set_num_threads(cfg.threads)
     torch.manual_seed(cfg.seed)

@@ -10,7 +10,8 @@ import numpy as np
 
 from msq.io.asf_amc import load_asf_amc
 from msq.io.bvh import load_bvh
-from msq.motion import Motion, MotionError
+from msq.motion import Motion, MotionError, validate_fps
+from msq_hsi.npz import NumpyFileError, load_npy
 
 FORMATS = (".npz", ".bvh", ".amc", ".npy")
 
@@ -20,9 +21,9 @@ def _read_npy(path: Path, fps: float | None) -> Motion:
     from msq.io.humanml3d import FPS, HumanML3DError, _load_npy
 
     try:
-        arr = np.load(path, allow_pickle=False)
-    except (OSError, ValueError) as err:
-        raise MotionError(f"{path}: not a readable .npy array without pickles ({err})") from None
+        arr = load_npy(path, "a HumanML3D (T, 22, 3) joints or (T, 263) features array")
+    except NumpyFileError as err:
+        raise MotionError(str(err)) from None
     rate = float(fps or FPS)
     try:
         if arr.ndim == 3:
@@ -47,13 +48,15 @@ def read_motion(path: str | Path, *, asf: str | None = None, rig: str | None = N
     """A `Motion` from a .npz, .bvh, .npy (HumanML3D) or (with `asf`) .amc file."""
     path = Path(path)
     suffix = path.suffix.lower()
+    if fps is not None:
+        fps = validate_fps(fps, where=f"fps={fps:g} for {path}")
     if suffix not in FORMATS:
         raise ValueError(f"{path}: unknown motion format {suffix or '(no suffix)'!r}; expected "
                          f"one of {', '.join(FORMATS)}")
     if not path.is_file():
         raise FileNotFoundError(f"motion file not found: {path}")
     if suffix == ".npz":
-        motion = Motion.load(path)
+        motion = Motion.load(path, fps=fps)
         return motion.copy(fps=fps) if fps else motion
     if suffix == ".bvh":
         return load_bvh(path, rig=rig, fps=fps)

@@ -70,11 +70,20 @@ def register_representation(name: str, factory: Callable[..., Representation]) -
     _REGISTRY[name] = factory
 
 
+class UnknownRepresentationError(ValueError, KeyError):
+    """A representation name that is not registered: a ValueError for the command lines, a
+    KeyError for callers that look names up."""
+
+    def __str__(self) -> str:  # KeyError would quote the message
+        return str(self.args[0]) if self.args else ""
+
+
 def get_representation(name: str, **kwargs) -> Representation:
     """A representation by name: `"h3d263"` (HumanML3D features) or `"joints66"` (global
     positions), or any registered by `register_representation`."""
     if name not in _REGISTRY:
-        raise KeyError(f"unknown representation {name!r}; available: {sorted(_REGISTRY)}")
+        raise UnknownRepresentationError(f"unknown representation {name!r}; available: "
+                                         f"{sorted(_REGISTRY)}")
     return _REGISTRY[name](**kwargs)
 
 

@@ -1,101 +1,54 @@
 """The `msq generate | control | inpaint | edit` verbs: configs/<verb>.yaml typed by the
-dataclasses below, a Motion NPZ (and optionally an MP4) written atomically, and a one-line
-summary. Every input is checked before anything is written, so an error leaves no output."""
+dataclasses of msq.task_configs, a Motion NPZ (and optionally an MP4) written atomically, and
+a one-line summary. Every input is checked before anything is written, so an error leaves no
+output."""
 
 from __future__ import annotations
 
 from collections.abc import Sequence
-from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING, TypeVar
 
-import numpy as np
-
-from msq.config import ConfigError, compose
+from msq.config import compose
 from msq.motion import Motion
-from msq.tasks.common import TaskError
+from msq.task_configs import (
+    ControlConfig,
+    EditConfig,
+    GenerateConfig,
+    InpaintConfig,
+    SamplingConfig,
+    check_length,
+    check_sampling,
+    frame_range,
+)
 
 if TYPE_CHECKING:
     from msq.transformer_io import Generator
 
 C = TypeVar("C", bound="SamplingConfig")
 
+__all__ = ["ControlConfig", "EditConfig", "GenerateConfig", "InpaintConfig", "SamplingConfig",
+           "control_main", "edit_main", "generate_main", "inpaint_main", "parse", "read_source"]
 
-@dataclass
-class SamplingConfig:
-    checkpoint: str = "checkpoints/msq-t2m"  # generator bundle (msq.transformer_io)
-    text_model: str | None = None            # text-encoder folder; None = the bundle's
-    out: str = "???"                         # output Motion NPZ
-    video: str | None = None                 # optional MP4 of the result
-    steps: int = 5                           # K sampling iterations
-    cfg: float = 4.0                         # classifier-free guidance scale (1 = none)
-    temperature: float = 1.0
-    top_k: int | None = None
-    seed: int = 0
-    precision: str = "fp32"                  # fp32 | bf16 (autocast; faster, not bit-exact)
-
-    def sampling(self) -> dict:
-        """The keyword arguments every task function takes for its sampler."""
-        return {"steps": self.steps, "temperature": self.temperature, "top_k": self.top_k,
-                "cfg_scale": self.cfg, "seed": self.seed, "precision": self.precision}
-
-
-@dataclass
-class GenerateConfig(SamplingConfig):
-    text: str = "???"
-    length: int | None = None   # frames at the tokenizer's fps; None = the length estimator
-    num: int = 1                # samples of the text (outputs OUT_0.npz, OUT_1.npz, ...)
-
-
-@dataclass
-class ControlConfig(SamplingConfig):
-    trajectory: str = "???"     # .npy (T, 3) pelvis positions, metres, z-up, 20 fps
-    text: str | None = None
-    length: int | None = None   # frames >= T (padding beyond the trajectory); None = T
-    heading: str = "travel"     # travel (root faces where the pelvis goes) | none (root rotation 0)
-    root: str = "trajectory"    # trajectory (pelvis follows exactly) | generated (decoded root)
-
-
-@dataclass
-class InpaintConfig(SamplingConfig):
-    source: str = "???"         # .npz or .bvh motion
-    mode: str = "prefix"        # prefix | suffix | inbetween | upper | lower
-    text: str | None = None
-    keep: float | None = None   # temporal modes: fraction of frames kept (default 0.3)
-    fps: float | None = None    # the source's frame rate when its file stores none
-
-
-@dataclass
-class EditConfig(SamplingConfig):
-    source: str = "???"
-    text: str = "???"
-    fps: float | None = None
-    steps: int = 1              # the paper predicts the edit in a single iteration
-    cfg: float = 1.0
-    checkpoint: str = "checkpoints/msq-edit"  # a bundle trained with task=edit
+INPAINT_MODES = ("prefix", "suffix", "inbetween", "upper", "lower")  # msq.tasks.inpaint.MODES
 
 
 def parse(name: str, overrides: Sequence[str], schema: type[C]) -> C:
-    """configs/<name>.yaml + overrides -> `schema`; a missing required key is a ConfigError
-    naming it."""
-    from omegaconf.errors import MissingMandatoryValue
-
-    try:
-        return compose(name, list(overrides), schema)
-    except MissingMandatoryValue as err:
-        key = getattr(err, "key", None) or str(err).rsplit(":", 1)[-1].strip()
-        raise ConfigError(f"{name}: missing {key}= (see configs/{name}.yaml)") from None
+    """configs/<name>.yaml + overrides -> `schema`, its sampler settings checked; a missing
+    required key is a ConfigError naming it."""
+    cfg = compose(name, list(overrides), schema)
+    check_sampling(cfg.steps, cfg.temperature, cfg.top_k, cfg.cfg, cfg.precision)
+    return cfg
 
 
 def _check_outputs(out: str, video: str | None, num: int = 1) -> list[tuple[Path, Path | None]]:
-    path = Path(out)
-    if path.suffix.lower() != ".npz":
-        raise TaskError(f"out={out}: expected a .npz file name")
-    if video is not None and Path(video).suffix.lower() != ".mp4":
-        raise TaskError(f"video={video}: expected a .mp4 file name")
+    """The output files (one per sample), checked for writing before anything is loaded."""
+    from msq_hsi.atomic import check_output
+
+    path = check_output(out, "out", (".npz",))
+    vid = check_output(video, "video", (".mp4",)) if video is not None else None
     if num == 1:
-        return [(path, Path(video) if video else None)]
-    vid = Path(video) if video else None
+        return [(path, vid)]
     return [(path.with_name(f"{path.stem}_{i}.npz"),
              vid.with_name(f"{vid.stem}_{i}.mp4") if vid else None) for i in range(num)]
 
@@ -122,18 +75,46 @@ def _write(motion: Motion, out: Path, video: Path | None) -> str:
     return f"{out}" + (f" + {video}" if video else "")
 
 
-def read_source(path: str, fps: float | None, expected: float) -> Motion:
-    """A .npz/.bvh motion resampled (explicitly, said on stdout) to `expected` fps; a file that
-    stores no rate needs `fps=`."""
+def read_source(path: str, fps: float | None, checkpoint: str | None = None) -> Motion:
+    """A .npz/.bvh/.npy motion, read before the model is loaded; a file that stores no rate
+    needs `fps=` (the model's rate, from `checkpoint`'s config, is said in the error)."""
     from msq.io import read_motion
+    from msq.tasks.common import TaskError
+    from msq_hsi.npz import open_npz
 
     p = Path(path)
+    if fps is not None and not fps > 0:
+        raise TaskError(f"fps={fps:g}: expected the source's positive frame rate")
     if p.suffix.lower() == ".npz" and p.is_file() and fps is None:
-        with np.load(p, allow_pickle=False) as data:
-            if "fps" not in data.files:
-                raise TaskError(f"{path} stores no frame rate: the model expects "
-                                f"{expected:g} fps; pass fps=RATE (it is then resampled)")
-    motion = read_motion(p, fps=fps)
+        try:
+            with open_npz(p, "a Motion NPZ") as data:
+                stores_rate = "fps" in data.files
+        except ValueError:
+            stores_rate = True  # read_motion says what is wrong with the file
+        if not stores_rate:
+            rate = _bundle_fps(checkpoint) if checkpoint else None
+            expects = f": the model expects {rate:g} fps" if rate else ""
+            raise TaskError(f"{path} stores no frame rate{expects}; pass fps=RATE (it is then "
+                            "resampled)")
+    return read_motion(p, fps=fps)
+
+
+def _bundle_fps(checkpoint: str) -> float | None:
+    import json
+
+    from msq_hsi.paths import checkpoint_path
+
+    try:
+        config = json.loads((checkpoint_path(checkpoint) / "tokenizer" / "config.json")
+                            .read_text())["config"]
+        return float(config["fps"]) if config.get("fps") else 20.0 if config.get(
+            "representation", "h3d263") == "h3d263" else 30.0
+    except (OSError, ValueError, KeyError, TypeError):
+        return None
+
+
+def at_model_rate(motion: Motion, path: str, expected: float) -> Motion:
+    """`motion` resampled (explicitly, said on stdout) to the model's `expected` fps."""
     if abs(motion.fps - expected) > 1e-6:
         print(f"{path}: resampling {motion.fps:g} -> {expected:g} fps (the model's rate)")
         motion = motion.resample(expected)
@@ -141,12 +122,17 @@ def read_source(path: str, fps: float | None, expected: float) -> Motion:
 
 
 def generate_main(overrides: list[str]) -> None:
-    from msq.tasks.generate import generate
+    from msq.tasks.common import TaskError
 
     cfg = parse("generate", overrides, GenerateConfig)
     if cfg.num < 1:
         raise TaskError(f"num={cfg.num}: expected at least 1 sample")
+    if not cfg.text.strip():
+        raise TaskError("text is empty: describe the motion, e.g. text=\"a person walks\"")
+    check_length(cfg.length, cfg.checkpoint)
     outputs = _check_outputs(cfg.out, cfg.video, cfg.num)
+    from msq.tasks.generate import generate
+
     gen = _load(cfg)
     motions = generate(gen, [cfg.text] * cfg.num, cfg.length, **cfg.sampling())
     for motion, (out, vid) in zip(motions, outputs, strict=True):
@@ -156,16 +142,34 @@ def generate_main(overrides: list[str]) -> None:
 
 
 def control_main(overrides: list[str]) -> None:
-    from msq.tasks.control import control
+    from msq.tasks.common import TaskError
+    from msq_hsi.npz import load_npy
 
     cfg = parse("control", overrides, ControlConfig)
+    if cfg.heading not in ("travel", "none"):
+        raise TaskError(f"heading={cfg.heading!r}: expected one of ['travel', 'none']")
+    if cfg.root not in ("trajectory", "generated"):
+        raise TaskError(f"root={cfg.root!r}: expected one of ['trajectory', 'generated']")
+    check_length(cfg.length, cfg.checkpoint)
     ((out, vid),) = _check_outputs(cfg.out, cfg.video)
     path = Path(cfg.trajectory)
     if not path.is_file():
         raise FileNotFoundError(f"trajectory file not found: {path}")
     if path.suffix.lower() != ".npy":
         raise TaskError(f"trajectory={path}: expected a .npy file of (T, 3) pelvis positions")
-    traj = np.load(path, allow_pickle=False)
+    traj = load_npy(path, "a .npy file of (T, 3) pelvis positions (metres, z-up)")
+    if traj.ndim != 2 or traj.shape[1:] != (3,):
+        raise TaskError(f"trajectory={path}: expected a (T, 3) array of pelvis positions "
+                        f"(metres, z-up), got shape {traj.shape}")
+    if cfg.length is not None and cfg.length < len(traj):
+        raise TaskError(f"length={cfg.length} is shorter than the trajectory ({len(traj)} "
+                        "frames)")
+    found = frame_range(cfg.checkpoint)
+    if cfg.length is None and found and not found[0] <= len(traj) <= found[1]:
+        raise TaskError(f"trajectory length={len(traj)} frames: the model supports "
+                        f"{found[0]}..{found[1]} frames ({cfg.checkpoint})")
+    from msq.tasks.control import control
+
     gen = _load(cfg)
     motion, err = control(gen, traj, cfg.text, length=cfg.length, heading=cfg.heading,
                           root=cfg.root, **cfg.sampling())
@@ -177,14 +181,20 @@ def control_main(overrides: list[str]) -> None:
 
 
 def inpaint_main(overrides: list[str]) -> None:
-    from msq.tasks.inpaint import MODES, inpaint
+    from msq.tasks.common import TaskError
 
     cfg = parse("inpaint", overrides, InpaintConfig)
-    if cfg.mode not in MODES:
-        raise TaskError(f"mode={cfg.mode!r}: expected one of {list(MODES)}")
+    if cfg.mode not in INPAINT_MODES:
+        raise TaskError(f"mode={cfg.mode!r}: expected one of {list(INPAINT_MODES)}")
+    if cfg.keep is not None and not 0 < cfg.keep < 1:
+        raise TaskError(f"keep={cfg.keep:g}: expected the fraction of frames kept, between 0 "
+                        "and 1 (null = 0.3)")
     ((out, vid),) = _check_outputs(cfg.out, cfg.video)
+    source = read_source(cfg.source, cfg.fps, cfg.checkpoint)
+    from msq.tasks.inpaint import inpaint
+
     gen = _load(cfg)
-    source = read_source(cfg.source, cfg.fps, gen.tokenizer.fps)
+    source = at_model_rate(source, cfg.source, gen.tokenizer.fps)
     motion, err = inpaint(gen, source, cfg.mode, text=cfg.text, keep=cfg.keep,
                           **cfg.sampling())
     motion.meta["source"] = cfg.source
@@ -194,13 +204,18 @@ def inpaint_main(overrides: list[str]) -> None:
 
 
 def edit_main(overrides: list[str]) -> None:
-    from msq.tasks.edit import check_edit_bundle, edit
+    from msq.tasks.common import TaskError
 
     cfg = parse("edit", overrides, EditConfig)
+    if not cfg.text.strip():
+        raise TaskError("text is empty: say how to change the motion, e.g. text=\"walk faster\"")
     ((out, vid),) = _check_outputs(cfg.out, cfg.video)
+    source = read_source(cfg.source, cfg.fps, cfg.checkpoint)
+    from msq.tasks.edit import check_edit_bundle, edit
+
     gen = _load(cfg)
     check_edit_bundle(gen)
-    source = read_source(cfg.source, cfg.fps, gen.tokenizer.fps)
+    source = at_model_rate(source, cfg.source, gen.tokenizer.fps)
     motion = edit(gen, source, cfg.text, **cfg.sampling())
     motion.meta["source"] = cfg.source
     where = _write(motion, out, vid)

@@ -30,8 +30,8 @@ sampled again with everything else fixed (`msq.sampling`'s redraw seat), `redraw
 at most.
 
 Root (`root=`): the decoder reads all scales, and the generated scales 2-6 move the decoded root
-too, so the pelvis drifts from the fixed scale-1 tokens (the task table, 450 held-out windows,
-shipped bundle: 40.5 cm mean). "trajectory" (default) writes the asked heading and horizontal
+too, so the pelvis drifts from the fixed scale-1 tokens (measured figures: README,
+"Evaluation", trajectory control). "trajectory" (default) writes the asked heading and horizontal
 velocity back into the decoded features before the joints are recovered: the pelvis then
 follows the trajectory's ground path exactly and the generated body (pose and height: h3d263
 stores every joint's height absolutely, so the pelvis height alone cannot be moved without

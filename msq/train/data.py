@@ -25,6 +25,7 @@ import torch
 
 from msq.motion import Motion
 from msq.representation import get_representation
+from msq_hsi.npz import open_npz
 
 # takes whose BVH header says 120 fps but that were captured at 60 (../shared/data/cmu/SOURCES.md)
 CMU_TRUE_FPS = {"74_12": 60.0, "19_14": 60.0}
@@ -55,12 +56,14 @@ def load_cmu(root: str | Path, takes: Sequence[str]) -> list[Motion]:
     return out
 
 
-def load_motion_folder(folder: str | Path, limit: int | None = None) -> list[Motion]:
-    """All `*.npz` Motion files of `folder`, sorted by name (so the order is reproducible)."""
+def load_motion_folder(folder: str | Path, limit: int | None = None,
+                       tool: str = "tools/make_motion_corpus.py") -> list[Motion]:
+    """All `*.npz` Motion files of `folder`, sorted by name (so the order is reproducible);
+    `tool`: the script that makes such a folder, named when it is missing."""
     folder = Path(folder)
     if not folder.is_dir():
         raise FileNotFoundError(f"motion folder not found: {folder} (make one with "
-                                "tools/make_motion_corpus.py --out FOLDER)")
+                                f"{tool} --out FOLDER)")
     paths = sorted(folder.glob("*.npz"))[:limit]
     if not paths:
         raise FileNotFoundError(f"{folder}: no .npz motion files")
@@ -83,7 +86,12 @@ def encode_motions(motions: Sequence[Motion], representation: str, fps: float,
 
 def load_feature_npz(path: str | Path, dim: int) -> list[MotionClip]:
     """One NPZ with `features (N, T, D)` and `lengths (N,)` (no pickle)."""
-    with np.load(path, allow_pickle=False) as data:
+    with open_npz(path, "a folder of Motion NPZ, or one NPZ of features (N, T, D) and lengths "
+                  "(N,)") as data:
+        missing = {"features", "lengths"} - set(data.files)
+        if missing:
+            raise ValueError(f"{path}: missing key(s) {sorted(missing)}; a features NPZ holds "
+                             "features (N, T, D) and lengths (N,)")
         feats, lengths = data["features"], data["lengths"]
     if feats.ndim != 3 or feats.shape[-1] != dim:
         raise ValueError(f"{path}: features of shape {feats.shape}; expected (N, T, {dim})")

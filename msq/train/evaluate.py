@@ -23,10 +23,11 @@ from msq_hsi.paths import data_root
 
 @dataclass
 class ReconstructConfig:
-    checkpoint: str = "???"
-    input: str = "???"
+    checkpoint: str = "???"      # tokenizer folder (config.json + model.safetensors)
+    input: str = "???"           # motion file: .bvh, .npz, HumanML3D .npy (or .amc with asf=)
     out: str | None = None       # reconstruction Motion NPZ; default <input stem>_recon.npz
     fps: float | None = None     # the input's true frame rate when its header is wrong
+    asf: str | None = None       # skeleton file for .amc input
     scales: list[int] | None = None  # 0-based subset to decode (None = all)
     render: str | None = None    # side-by-side MP4: original (left), reconstruction (right)
 
@@ -56,13 +57,18 @@ def reconstruct(overrides: list[str]) -> None:
     from msq.tokenizer import MSQTokenizer
 
     cfg = _parse(overrides)
-    model = MSQTokenizer.from_pretrained(cfg.checkpoint)
     inp = Path(cfg.input)
     fps = cfg.fps if cfg.fps else D.CMU_TRUE_FPS.get(inp.stem) if inp.suffix == ".bvh" else None
-    motion = read_motion(inp, fps=fps)
+    motion = read_motion(inp, fps=fps, asf=cfg.asf)
+    model = MSQTokenizer.from_pretrained(cfg.checkpoint)
+    if cfg.scales is not None:
+        bad = [s for s in cfg.scales if not 0 <= s < model.num_scales]
+        if bad or not cfg.scales:
+            raise ValueError(f"scales={cfg.scales}: expected 0-based scale indices below "
+                             f"{model.num_scales} (the checkpoint's scales)")
     out = Path(cfg.out) if cfg.out else inp.with_name(inp.stem + "_recon.npz")
     rec, ref, figs = reconstruct_motion(model, motion, cfg.scales)
-    rec.save(out)
+    out = rec.save(out)
     print(f"{inp}: {figs['frames']} frames at {model.fps:g} fps, tokens per scale "
           f"{figs['tokens']}; MPJPE {figs['mpjpe_mm']:.1f} mm global, "
           f"{figs['mpjpe_root_mm']:.1f} mm root-aligned, {figs['mpjpe_local_mm']:.1f} mm local "
@@ -77,20 +83,19 @@ def reconstruct(overrides: list[str]) -> None:
 
 
 def _parse(overrides: list[str]) -> ReconstructConfig:
-    """key=value without a YAML file (the reconstruct verb has no hydra group of its own)."""
-    cfg = ReconstructConfig()
-    for o in overrides:
-        k, sep, v = o.partition("=")
-        if not sep or not hasattr(cfg, k):
-            raise ValueError(f"reconstruct: unknown argument {o!r}; expected checkpoint=DIR "
-                             "input=FILE [out=FILE.npz] [fps=F] [scales=[0,1]] "
-                             "[render=SIDE.mp4]")
-        setattr(cfg, k, json.loads(v) if k == "scales" else float(v) if k == "fps" else v)
-    if "???" in (cfg.checkpoint, cfg.input):
-        raise ValueError("reconstruct needs checkpoint=DIR and input=FILE.bvh|.npz")
-    if cfg.render and Path(cfg.render).suffix.lower() != ".mp4":
-        # checked before anything is loaded or written, so a bad name leaves nothing behind
-        raise ValueError(f"reconstruct: render={cfg.render!r}: expected an .mp4 file name")
+    """key=value with the dataclass's defaults (the verb has no YAML file); every output is
+    checked before anything is loaded or written, so a bad name leaves nothing behind."""
+    from msq.config import compose
+    from msq_hsi.atomic import check_output
+
+    cfg = compose(None, overrides, ReconstructConfig, name="reconstruct")
+    if cfg.fps is not None and not cfg.fps > 0:
+        raise ValueError(f"fps={cfg.fps:g}: expected a positive frame rate")
+    inp = Path(cfg.input)
+    check_output(cfg.out if cfg.out else inp.with_name(inp.stem + "_recon.npz"), "out",
+                 (".npz",))
+    if cfg.render:
+        check_output(cfg.render, "render", (".mp4",))
     return cfg
 
 

@@ -108,9 +108,37 @@ def check_settings(cfg: LoopSettings) -> None:
              ("eval_every", cfg.eval_every >= 0, ">= 0 steps (0 = never)"),
              ("max_minutes", cfg.max_minutes >= 0, ">= 0 (0 = no budget)"),
              ("stop_at", cfg.stop_at >= 0, ">= 0 (0 = run to steps)")]
+    threads = getattr(cfg, "threads", 0)
+    rules.append(("threads", threads >= 0, ">= 0 torch threads (0 = torch's default)"))
+    # optional settings most trainers share: AdamW's betas (torch's own check is an IndexError
+    # for one number) and a file limit (0 would read no file and blame the data folder)
+    betas = getattr(cfg, "betas", None)
+    if betas is not None:
+        rules.append(("betas", len(betas) == 2 and all(0 <= b < 1 for b in betas),
+                      "two decays [beta1, beta2] in [0, 1), e.g. [0.9, 0.99]"))
+    limit = getattr(cfg, "data_limit", None)
+    if limit is not None:
+        rules.append(("data_limit", limit >= 1, "at least 1 file (null = all)"))
     for name, ok, want in rules:
         if not ok:
             raise ValueError(f"{name}={getattr(cfg, name)}: expected {want}")
+    from msq_hsi.atomic import check_folder
+
+    check_folder(cfg.out)  # a file in the way or a read-only folder: before any data is read
+
+
+def check_fields(obj: Any, prefix: str = "", positive: Sequence[str] = (),
+                 non_negative: Sequence[str] = (), fractions: Sequence[str] = ()) -> None:
+    """ValueError naming the first field of a model config (a trainer's `tokenizer.`,
+    `transformer.`, `model.` group: `prefix`) that no model can be built or trained with:
+    `positive` sizes >= 1 (or > 0), `non_negative` weights >= 0, `fractions` in [0, 1)."""
+    for names, ok, want in ((positive, lambda v: v > 0, "> 0"),
+                            (non_negative, lambda v: v >= 0, ">= 0"),
+                            (fractions, lambda v: 0 <= v < 1, "a fraction in [0, 1)")):
+        for name in names:
+            value = getattr(obj, name)
+            if not ok(value):  # NaN fails every rule
+                raise ValueError(f"{prefix}{name}={value}: expected {want}")
 
 
 def batches_per_epoch(items: int, batch_size: int, world: int = 1, unit: str = "items") -> int:

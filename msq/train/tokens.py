@@ -75,7 +75,9 @@ def read_clips(folder: str | Path, tokenizer: MSQTokenizer, task: str, max_frame
         raise ValueError(f"task must be one of {TASKS}, got {task!r}")
     folder = Path(folder)
     if not folder.is_dir():
-        raise FileNotFoundError(f"token data folder not found: {folder}")
+        tool = "make_edit_corpus.py" if task == "edit" else "make_caption_corpus.py"
+        raise FileNotFoundError(f"token data folder not found: {folder} (make one with "
+                                f"tools/{tool} --out FOLDER)")
     paths = sorted(folder.glob("*.npz"))[:limit]
     if not paths:
         raise FileNotFoundError(f"{folder}: no .npz files")

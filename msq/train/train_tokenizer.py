@@ -149,17 +149,38 @@ class EMA:
 def train(cfg: TrainConfig) -> Path:
     """Train (or resume) a tokenizer; returns the exported folder (out/final when complete)."""
     L.check_settings(cfg)
+    tok_cfg = cfg.tokenizer
+    if cfg.representation:
+        tok_cfg = TokenizerConfig(**{**asdict(tok_cfg), "representation": cfg.representation})
+    from msq.representation import available_representations
+
+    if tok_cfg.representation not in available_representations():
+        key = "representation" if cfg.representation else "tokenizer.representation"
+        raise ValueError(f"{key}={tok_cfg.representation!r}: expected one of "
+                         f"{available_representations()}")
+    for key in ("window", "stride"):
+        if getattr(cfg, key) < 1:
+            raise ValueError(f"{key}={getattr(cfg, key)}: expected at least 1 frame")
+    if not 0 <= cfg.ema < 1:
+        raise ValueError(f"ema={cfg.ema}: expected a decay in [0, 1) (0 = off)")
+    L.check_fields(tok_cfg, "tokenizer.", positive=("width", "depth", "latent_dim",
+                                                     "dilation_growth"),
+                   non_negative=("commit_weight", "partial_weight", "velocity_weight",
+                                 "root_weight", "drift_weight"))
+    L.check_fields(cfg, non_negative=("std_floor",))
     dist = init_distributed()
     if cfg.threads:
         torch.set_num_threads(cfg.threads)
     torch.manual_seed(cfg.seed)
     torch.use_deterministic_algorithms(True, warn_only=True)
-    tok_cfg = cfg.tokenizer
-    if cfg.representation:
-        tok_cfg = TokenizerConfig(**{**asdict(tok_cfg), "representation": cfg.representation})
 
     model = MSQTokenizer(tok_cfg)
     train_set, held = build_data(cfg, model)
+    longest = max(len(c.features) for c in train_set.clips)
+    if cfg.window > longest:  # most likely frames taken for another unit; said before step 0
+        raise ValueError(f"window={cfg.window} frames is longer than every training motion "
+                         f"(the longest has {longest} frames at {model.fps:g} fps); lower "
+                         "window= (frames at the tokenizer's rate)")
     mean, std = D.feature_stats(train_set.clips, model.model_space)
     model.set_normalization(mean, std, eps=cfg.std_floor)
     model.to(dist.device).train()

@@ -172,6 +172,27 @@ def train(cfg: TrainConfig) -> Path:
     """Train (or resume) the transformer; returns the exported bundle (out/final when
     complete)."""
     L.check_settings(cfg)
+    L.check_fields(cfg, positive=("max_frames", "crop_stride", "eval_limit"),
+                   non_negative=("length_weight",))
+    L.check_fields(cfg.transformer, "transformer.", positive=("width", "depth", "heads",
+                                                               "ff_mult", "max_steps"),
+                   fractions=("dropout", "cond_drop"))
+    if cfg.transformer.width % cfg.transformer.heads:
+        raise ValueError(f"transformer.width={cfg.transformer.width} is not a multiple of "
+                         f"transformer.heads={cfg.transformer.heads}")
+    L.check_fields(cfg.length, "length.", positive=("hidden", "min_frames", "max_frames"),
+                   fractions=("dropout",))
+    if cfg.transformer.position not in ("sinusoidal", "learned"):  # before the token caches
+        raise ValueError(f"transformer.position={cfg.transformer.position!r}: expected "
+                         "sinusoidal or learned")
+    if cfg.task not in TASKS:
+        raise ValueError(f"task={cfg.task!r}: expected one of {list(TASKS)}")
+    tool = "tools/make_edit_corpus.py" if cfg.task == "edit" else "tools/make_caption_corpus.py"
+    for key in ("data", "heldout"):  # both folders exist before the tokenizer is loaded
+        folder = getattr(cfg, key)
+        if folder and not Path(folder).is_dir():
+            raise FileNotFoundError(f"{key}={folder}: token data folder not found (make one "
+                                    f"with {tool} --out FOLDER)")
     dist = init_distributed()
     if cfg.threads:
         torch.set_num_threads(cfg.threads)

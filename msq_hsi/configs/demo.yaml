@@ -10,24 +10,26 @@ room: demo:living_room   # any scene a scene_loader reads, or demo:<name>
 instruction: sit on the sofa   # what the person should do (hsi generate's text=)
 loader: auto             # scene_loader plugin
 start: [2.2, -1.4]       # start position (m) on the floor
-seed: 0
+seed: 0                  # seed of every stage
 generator: control       # generator plugin of the scene stage
 hooks: []                # sampler_hook plugins of the scene stage, e.g. [rerank]
+affordance: model        # stage 1's map of the request: model | oracle | none (drawn to affordance.png)
+affordance_checkpoint: checkpoints/affordance   # the stage-1 model
 width: 640               # render size
-height: 480
+height: 480              # render height (px)
 camera: threequarter     # threequarter | topdown | follow
 take: null               # BVH or AMC file; null = <data_root>/cmu/131_01.bvh
 data_root: null          # real-data folder; null = $MSQ_HSI_DATA, else ../shared/data beside the checkout
 asf: null                # the ASF skeleton when take is an .amc file
 fps: null                # override the take's frame rate (header rates can be wrong)
-out: outputs/demo
-plot_frames: 6
+out: outputs/demo        # output folder (summary.md, videos, exports)
+plot_frames: 6           # keyframes in the mocap stage's plot
 # the generator bundle of stages 1 and 4 (relative to the repository root); stage 4:
 # text-to-motion and inpainting of the data engine's motion, skipped without the bundle
 tasks_checkpoint: checkpoints/msq-t2m
 tasks:
   text: a person walks forward and sits down on a chair   # text-to-motion sentence
-  inpaint_modes: [inbetween, upper]
+  inpaint_modes: [inbetween, upper]  # inpainting modes run (prefix | suffix | inbetween | upper | lower)
   steps: 5                   # sampling steps of every task
-  seed: 0
+  seed: 0                # seed of the task samples
   video_size: 256            # skeleton videos (px; side-by-side ones are twice as wide)

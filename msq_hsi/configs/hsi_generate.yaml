@@ -7,11 +7,11 @@ loader: auto              # scene_loader plugin; auto = chosen by the scene's fo
 target: null              # instance id to act on instead of the one the sentence names
 start: null               # [x, y] start on the floor (m, scene frame); null = a seeded free spot 2-3.5 m away
 num: 1                    # motions to return (each with its scores)
-seed: 0
+seed: 0                   # seed of the start spot, the sampler and the scene points
 generator: control        # generator plugin: control (planned pelvis path through MSQ trajectory control)
 planner: astar            # planner plugin
 hooks: []                 # sampler_hook plugins, e.g. [rerank] or [rerank, resample]
-affordance: none          # scene condition source (stage 1 not built yet: none)
+affordance: model         # scene condition: model (stage 1's map) | oracle (affordance_motion's) | none
 scorer: proxy             # scorer plugin: proxy (contact within 0.05 m) | humanise (contact at 0)
 points: 8192              # scene points sampled for scoring (whole scene, seeded)
 crop_size: 4.0            # m, side of afford-motion's crop square around the plan
@@ -20,8 +20,8 @@ fps: 30.0                 # output frame rate (HSI data rate)
 checkpoint: checkpoints/msq-t2m   # generator bundle
 steps: 5                  # K sampling iterations
 cfg: 4.0                  # classifier-free guidance scale (1 = none)
-temperature: 1.0
-top_k: null
+temperature: 1.0          # sampling temperature (>= 0; 0 = greedy)
+top_k: null               # sample among the k most likely codes; null = all
 precision: fp32           # fp32 | bf16
 root: trajectory          # control: trajectory (ground path and heading written back) | generated
 planner_options: {}       # e.g. {speed: 1.3, hold_s: 0.5} (hsi.planners.AstarConfig)

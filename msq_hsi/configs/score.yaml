@@ -8,7 +8,7 @@ target: null              # instance id or label of the target object; null: no 
 action: null              # "stand up" anchors the goal at the first frame; null: the motion's text
 scorer: proxy             # a `scorer` plugin: proxy (contact within 0.05 m) or humanise (0 m)
 num_points: 8192          # scene points sampled over the scene surface
-seed: 0
+seed: 0                   # seed of the scene point sample
 json: null                # also write the figures to this JSON file
 contact_threshold: null   # m; a scene point this close to the skin is a contact; null: the
                           # scorer's default (proxy 0.05, humanise 0)

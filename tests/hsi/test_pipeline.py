@@ -111,5 +111,5 @@ def test_bad_settings_fail_before_work(room):
         run(PipelineConfig(hooks=["rerrank"]), scene=room)
     with pytest.raises(PipelineError, match="text= is empty"):
         PipelineConfig(text=" ")
-    with pytest.raises(PipelineError, match="affordance='model'"):
-        PipelineConfig(affordance="model")
+    with pytest.raises(PipelineError, match="affordance='learned'"):
+        PipelineConfig(affordance="learned")

@@ -127,8 +127,12 @@ def test_cli_end_to_end(tmp_path, capsys, rep):
 
 
 def test_cli_errors(tmp_path, capsys):
-    assert msq_main(["compose", "a=x.npz", "b=y.npz", f"checkpoint={tmp_path}", "out=o.npz"]) == 1
-    assert "config.json" in capsys.readouterr().err
+    a = _motion(20, 20.0, 0.0).save(tmp_path / "a.npz")
+    out = tmp_path / "o.npz"
+    assert msq_main(["compose", "a=x.npz", "b=y.npz", f"checkpoint={tmp_path}", f"out={out}"]) == 1
+    assert "a=x.npz: motion file not found" in capsys.readouterr().err  # before any loading
+    assert msq_main(["compose", f"a={a}", f"b={a}", f"checkpoint={tmp_path}", f"out={out}"]) == 1
+    assert "config.json" in capsys.readouterr().err and not out.exists()
     assert msq_main(["compose", "mode=diagonal"]) == 1
     assert "mode='diagonal'" in capsys.readouterr().err
     assert msq_main(["--help"]) == 0

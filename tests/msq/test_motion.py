@@ -74,8 +74,13 @@ def test_load_rejects_bad_files(tmp_path):
     with pytest.raises(MotionError, match="nofps|obj.npz"):
         Motion.load(tmp_path / "obj.npz")
     (tmp_path / "text.npz").write_text("not a zip")
-    with pytest.raises(MotionError, match="not a readable"):
+    with pytest.raises(MotionError, match=r"text\.npz: not an NPZ \(zip\) file"):
         Motion.load(tmp_path / "text.npz")
+    (tmp_path / "empty.npz").write_bytes(b"")
+    with pytest.raises(MotionError, match=r"empty\.npz: the file is empty \(0 bytes\)"):
+        Motion.load(tmp_path / "empty.npz")
+    # a bare joints array with its rate given by the caller
+    assert Motion.load(tmp_path / "nofps.npz", fps=20.0).fps == 20.0
 
 
 def test_slice_and_copy():

@@ -75,11 +75,12 @@ def test_generate_writes_npz_and_mp4(bundles, tmp_path, capsys):
 
 
 @pytest.mark.parametrize("args, message", [
-    (["text= "], "text 0 is empty"),
+    (["text= "], "text is empty: describe the motion"),
     (["text=walk", "length=400"], "length=400 frames: the model supports"),
     (["text=walk", "length=32", "text_model=NOTMODEL"], "is not a transformers model"),
-    (["text=walk", "length=32", "video=x.gif"], "expected a .mp4 file name"),
-    (["text=walk", "length=32", "precision=fp16"], "precision must be one of ['fp32', 'bf16']"),
+    (["text=walk", "length=32", "video=x.gif"], "video=x.gif: expected a file name ending in .mp4"),
+    (["text=walk", "length=32", "precision=fp16"],
+     "precision='fp16': expected one of ['fp32', 'bf16']"),
 ])
 def test_generate_errors_leave_no_output(bundles, tmp_path, capsys, args, message):
     if "text_model=NOTMODEL" in args:

@@ -20,7 +20,7 @@ edit_checkpoint: checkpoints/msq-edit  # edit bundle; null = the editing rows sa
 evaluator: checkpoints/msq-eval        # text-motion evaluator (python -m msq.eval.train_evaluator)
 heldout: outputs/captions/heldout      # held-out Motion NPZ; `text` = captions, first canonical
 edits_heldout: outputs/edits/heldout   # held-out edit triplets (source_joints, target_joints)
-sections: [t2m, control, inpaint, edit]
+sections: [t2m, control, inpaint, edit]  # sections to run: a subset of t2m, control, inpaint, edit
 limit: null                 # held-out windows for t2m (null = all, 450)
 task_limit: null            # held-out windows for control and inpainting (null = limit)
 edit_limit: null            # edit triplets (null = all, 200)
@@ -32,13 +32,13 @@ mm_gens: 6                  # ... x generations each (HumanML3D: 10 pairs drawn 
 batch: 32                   # t2m generation batch
 steps: 5                    # K sampling iterations (t2m, control, inpainting)
 cfg_scale: 4.0              # classifier-free guidance (1 = none)
-temperature: 1.0
+temperature: 1.0            # sampling temperature (>= 0; 0 = greedy)
 precision: fp32             # fp32 | bf16 (msq.sampling.PRECISIONS)
 control_heading: travel     # msq.tasks.control heading= (travel | none)
 control_root: trajectory    # msq.tasks.control root= (trajectory | generated)
 edit_steps: 1               # the paper predicts an edit in one iteration
-edit_cfg: 1.0
-seed: 0
+edit_cfg: 1.0               # classifier-free guidance of editing (1 = none)
+seed: 0                     # first seed; repeats use seed, seed+1, ...
 out: outputs/eval/motion_tasks   # writes OUT.md and OUT.json
 force: false                # recompute finished sections
 threads: 1                  # torch threads; 0 = torch's default

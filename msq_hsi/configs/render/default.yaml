@@ -3,8 +3,8 @@
 # `render.width=...`. Command keys of `hsi render` (not in this file): motion, scene, out,
 # sheet (a contact-sheet PNG), target, gt, text. Example:
 #   hsi render motion=outputs/sit.npz scene=demo:living_room camera=threequarter out=sit.mp4
-width: 640
-height: 480
+width: 640                # image width (px)
+height: 480               # image height (px)
 fps: null                 # output frame rate; null = the motion's own (else resampled to it)
 camera: threequarter      # threequarter | topdown | follow | pose
 yfov_deg: 45.0            # vertical field of view
@@ -30,13 +30,13 @@ ambient: 0.35             # ambient light (fraction of the base colour)
 key_light: 2.6            # directional light from above-left behind the camera
 fill_light: 1.0           # weaker directional light from the right
 colours:
-  background: [1.0, 1.0, 1.0]
+  background: [1.0, 1.0, 1.0]  # where nothing is drawn
   body: [0.90, 0.45, 0.20]        # generated motion
   gt_body: [0.25, 0.50, 0.90]     # ground truth, drawn beside it
   target: [1.0, 0.80, 0.05]       # tint of the target object's faces ...
   target_strength: 0.55           # ... mixed in this much
-  trail: [0.80, 0.15, 0.10]
-  gt_trail: [0.15, 0.30, 0.80]
-  skeleton: [0.10, 0.10, 0.10]
-  caption_text: [1.0, 1.0, 1.0]
-  caption_band: [0.0, 0.0, 0.0, 0.55]
+  trail: [0.80, 0.15, 0.10]  # pelvis trail of the motion
+  gt_trail: [0.15, 0.30, 0.80]  # ... and of the ground truth
+  skeleton: [0.10, 0.10, 0.10]  # skeleton lines (skeleton=true)
+  caption_text: [1.0, 1.0, 1.0]  # caption letters
+  caption_band: [0.0, 0.0, 0.0, 0.55]  # band behind the caption (RGBA)

@@ -5,9 +5,9 @@
 n_scenes: 20                 # rooms; scene i is generated from (seed, i) alone
 per_scene: 20                # samples wanted per room (fewer when its targets run out)
 out: outputs/synth           # dataset folder; a rerun resumes it (manifest.json)
-actions: [walk, sit, stand_up, lie]
+actions: [walk, sit, stand_up, lie]  # actions sampled: walk, sit, stand_up, lie
 weights: null                # one per action (null: equal); actions with no target are skipped
-seed: 0
+seed: 0                      # dataset seed (scene i depends on (seed, i) alone)
 workers: 2                   # processes; the output bytes do not depend on this
 split: [0.8, 0.1, 0.1]       # train / val / test share of scenes (tenths, per block of ten)
 attempts: 4                  # budget: a scene stops after per_scene x attempts tries

@@ -11,7 +11,7 @@ width: 128               # model width (192 trains ~2x slower on CPU, 256 ~3.4x)
 depth: 4                 # transformer blocks
 heads: 4                 # attention heads (width must divide)
 ff_mult: 4               # feed-forward hidden = ff_mult * width
-dropout: 0.1
+dropout: 0.1             # dropout of the transformer layers
 text_dim: 384            # msq.text embedding width: 384 MiniLM (default), 512 CLIP ViT-B/32
 text_words: true         # attend to word tokens as well as the sentence embedding
 scene_dim: 0             # scene condition token width (0 = text-only model)

@@ -131,7 +131,8 @@ def test_user_pose_and_eye_target() -> None:
     (lambda: check_pose(np.full((4, 4), np.nan)), "NaN"),
     (lambda: check_pose(np.eye(3)), "4x4"),
     (lambda: make_camera("fisheye", walk(3), K), "unknown camera"),
-    (lambda: make_camera("pose", walk(3), K), "needs a pose"),
+    (lambda: make_camera("pose", walk(3), K), r"needs pose= .* or both eye=\[x,y,z\] and "
+                                               r"look_at=\[x,y,z\]"),
     (lambda: make_camera("threequarter", walk(3), K, elevation_deg=90), "elevation"),
     (lambda: CameraTrack(K, np.zeros((4, 4))), "rigid"),
 ])

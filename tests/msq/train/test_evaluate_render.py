@@ -48,7 +48,8 @@ def test_render_writes_every_frame_with_differing_halves(setup, tmp_path: Path,
 
 def test_render_needs_an_mp4_name(setup, tmp_path: Path) -> None:
     tok, src = setup
-    with pytest.raises(ValueError, match=r"render='.*side\.gif': expected an \.mp4"):
+    with pytest.raises(ValueError, match=r"render=.*side\.gif: expected a file name ending "
+                                         r"in \.mp4 \(got '\.gif'\)"):
         reconstruct([f"checkpoint={tok}", f"input={src}", f"out={tmp_path / 'rec.npz'}",
                      f"render={tmp_path / 'side.gif'}"])
     assert not list(tmp_path.iterdir())  # refused before the reconstruction was written

@@ -127,6 +127,7 @@ def test_budget_stop_writes_latest(tmp_path: Path) -> None:
 def test_ctrl_c_saves_and_resume_is_exact(tmp_path: Path, capsys) -> None:
     _run(Cfg(str(tmp_path / "straight")))
     calls = []
+    before = signal.getsignal(signal.SIGINT)  # SIG_IGN when pytest runs as a background job
 
     def ctrl_c_in_step_5() -> None:
         calls.append(1)
@@ -140,7 +141,7 @@ def test_ctrl_c_saves_and_resume_is_exact(tmp_path: Path, capsys) -> None:
         "interrupted at step 5; resume with the same command")
     assert json.loads((tmp_path / "split/ckpt/state.json").read_text())["step"] == 5
     assert (tmp_path / "split/latest").is_dir() and not (tmp_path / "split/final").exists()
-    assert signal.getsignal(signal.SIGINT) is signal.default_int_handler  # handler restored
+    assert signal.getsignal(signal.SIGINT) is before  # handler restored
     _run(Cfg(str(tmp_path / "split")))
     assert _same(_weights(tmp_path / "straight"), _weights(tmp_path / "split"))
     a = (tmp_path / "straight/metrics.csv").read_text().splitlines()

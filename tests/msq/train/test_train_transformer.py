@@ -104,7 +104,8 @@ def test_cli_verb(data: Path, tmp_path: Path, capsys) -> None:
     assert main(["train-transformer", *_args(data, tmp_path, 2)]) == 0
     assert "generator written to" in capsys.readouterr().out
     assert main(["train-transformer", *_args(data, tmp_path / "x", 2, "task=nope")]) == 1
-    assert "task must be 't2m' or 'edit'" in capsys.readouterr().err
+    assert "task='nope': expected one of ['t2m', 'edit']" in capsys.readouterr().err
+    assert not (tmp_path / "x").exists()  # refused before the tokenizer was loaded
 
 
 def test_ddp_two_cpu_ranks_stay_identical(data: Path, tmp_path: Path) -> None:

@@ -1,0 +1,111 @@
+"""The typed configs of the generation verbs `msq generate | control | inpaint | edit`
+(configs/<verb>.yaml) and the checks that need no model: they import neither torch nor the
+tasks, so `msq generate --help` is quick and a bad value fails before anything is loaded."""
+
+from __future__ import annotations
+
+import json
+import math
+from dataclasses import dataclass
+
+from msq_hsi.paths import checkpoint_path
+
+PRECISIONS = ("fp32", "bf16")  # msq.sampling.PRECISIONS (checked equal in the tests)
+
+
+@dataclass
+class SamplingConfig:
+    checkpoint: str = "checkpoints/msq-t2m"  # generator bundle (msq.transformer_io)
+    text_model: str | None = None            # text-encoder folder; None = the bundle's
+    out: str = "???"                         # output Motion NPZ
+    video: str | None = None                 # optional MP4 of the result
+    steps: int = 5                           # K sampling iterations (>= 1)
+    cfg: float = 4.0                         # classifier-free guidance scale (1 = none)
+    temperature: float = 1.0                 # sampling temperature (>= 0; 0 = greedy: argmax)
+    top_k: int | None = None                 # sample among the k most likely codes; None = all
+    seed: int = 0                            # seed of the sampler (the same seed, the same ids)
+    precision: str = "fp32"                  # fp32 | bf16 (autocast; faster, not bit-exact)
+
+    def sampling(self) -> dict:
+        """The keyword arguments every task function takes for its sampler."""
+        return {"steps": self.steps, "temperature": self.temperature, "top_k": self.top_k,
+                "cfg_scale": self.cfg, "seed": self.seed, "precision": self.precision}
+
+
+@dataclass
+class GenerateConfig(SamplingConfig):
+    text: str = "???"           # the description
+    length: int | None = None   # frames at the tokenizer's fps; None = the length estimator
+    num: int = 1                # samples of the text (outputs OUT_0.npz, OUT_1.npz, ...)
+
+
+@dataclass
+class ControlConfig(SamplingConfig):
+    trajectory: str = "???"     # .npy (T, 3) pelvis positions, metres, z-up, 20 fps
+    text: str | None = None     # optional description
+    length: int | None = None   # frames >= T (padding beyond the trajectory); None = T
+    heading: str = "travel"     # travel (root faces where the pelvis goes) | none (root rotation 0)
+    root: str = "trajectory"    # trajectory (pelvis follows exactly) | generated (decoded root)
+
+
+@dataclass
+class InpaintConfig(SamplingConfig):
+    source: str = "???"         # .npz, .bvh or HumanML3D .npy motion
+    mode: str = "prefix"        # prefix | suffix | inbetween | upper | lower
+    text: str | None = None     # optional description
+    keep: float | None = None   # temporal modes: fraction of frames kept (default 0.3)
+    fps: float | None = None    # the source's frame rate when its file stores none
+
+
+@dataclass
+class EditConfig(SamplingConfig):
+    source: str = "???"         # .npz, .bvh or HumanML3D .npy motion
+    text: str = "???"           # the edit, e.g. "raise the left arm higher"
+    fps: float | None = None    # the source's frame rate when its file stores none
+    steps: int = 1              # the paper predicts the edit in a single iteration
+    cfg: float = 1.0            # classifier-free guidance scale (1 = none)
+    checkpoint: str = "checkpoints/msq-edit"  # a bundle trained with task=edit
+
+
+def check_sampling(steps: int, temperature: float, top_k: int | None, cfg: float,
+                   precision: str, cfg_key: str = "cfg") -> None:
+    """ValueError naming the first sampler setting no run can use."""
+    if steps < 1:
+        raise ValueError(f"steps={steps}: expected at least 1 sampling iteration")
+    if not (math.isfinite(temperature) and temperature >= 0):
+        raise ValueError(f"temperature={temperature:g}: expected a number >= 0 (0 = greedy: "
+                         "the most likely code; 1 = the model's distribution)")
+    if top_k is not None and top_k < 1:
+        raise ValueError(f"top_k={top_k}: expected at least 1 code (null = all codes)")
+    if not (math.isfinite(cfg) and cfg >= 0):
+        raise ValueError(f"{cfg_key}={cfg:g}: expected a guidance scale >= 0 (1 = no guidance)")
+    if precision not in PRECISIONS:
+        raise ValueError(f"precision={precision!r}: expected one of {list(PRECISIONS)}")
+
+
+def frame_range(checkpoint: str) -> tuple[int, int] | None:
+    """The lengths (frames) the bundle at `checkpoint` generates, read from its config.json
+    files without loading it; None when they cannot be read (loading then says why)."""
+    folder = checkpoint_path(checkpoint)
+    try:
+        bundle = json.loads((folder / "config.json").read_text())
+        tokenizer = json.loads((folder / "tokenizer" / "config.json").read_text())
+        low = 2 ** int(tokenizer["config"]["down_t"])
+        high = int(bundle["transformer"]["max_steps"]) * low
+        meta = (bundle.get("meta") or {}).get("max_frames")
+    except (OSError, ValueError, KeyError, TypeError):
+        return None
+    return low, min(high, int(meta)) if meta else high
+
+
+def check_length(length: int | None, checkpoint: str, key: str = "length") -> None:
+    """A `length=` no bundle (or not the one at `checkpoint`) can generate, before loading."""
+    if length is None:
+        return
+    if length < 1:
+        raise ValueError(f"{key}={length}: expected a positive number of frames (null = the "
+                         "bundle's length estimator)")
+    found = frame_range(checkpoint)
+    if found and not found[0] <= length <= found[1]:
+        raise ValueError(f"{key}={length} frames: the model supports {found[0]}..{found[1]} "
+                         f"frames ({checkpoint})")
