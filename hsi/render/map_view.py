@@ -3,9 +3,9 @@ from three-quarter view, the target outlined, so a user can judge a map by looki
 
 `render_map(points_xyz, amap, out, target_xyz=None, title="")`: a PNG of 2 rows (top-down,
 three-quarter) x 6 columns (pelvis, left foot, right foot, neck, left wrist, right wrist), each
-panel the points coloured by that channel (viridis, 0 to 1), the target's points ringed in red
-and, top-down, the argmax point of the channel marked with a cross. matplotlib (Agg), written
-atomically.
+panel the points coloured by that channel (viridis, 0 to 1), the target outlined in red
+(top-down: its footprint's convex hull; three-quarter: its points, faint) and, top-down, the
+argmax point of the channel marked with a cross. matplotlib (Agg), written atomically.
 """
 
 from __future__ import annotations
@@ -40,8 +40,9 @@ def render_map(xyz: np.ndarray, amap: np.ndarray, out: str | os.PathLike,
         ax.scatter(xyz[order, 0], xyz[order, 1], c=amap[order, c], s=point_size,
                    cmap="viridis", vmin=0.0, vmax=1.0, linewidths=0)
         if target_xyz is not None and len(target_xyz):
-            ax.scatter(target_xyz[:, 0], target_xyz[:, 1], s=point_size * 3, facecolors="none",
-                       edgecolors="red", linewidths=0.3)
+            # a line round the target's footprint, so its own points keep their colours
+            ring = _footprint(target_xyz[:, :2])
+            ax.plot(ring[:, 0], ring[:, 1], color="red", lw=1.2)
         k = int(np.argmax(amap[:, c]))
         ax.plot(xyz[k, 0], xyz[k, 1], "x", color="white", ms=9, mew=2.5)
         ax.plot(xyz[k, 0], xyz[k, 1], "x", color="black", ms=7, mew=1.2)
@@ -68,3 +69,18 @@ def render_map(xyz: np.ndarray, amap: np.ndarray, out: str | os.PathLike,
         fig.savefig(tmp, dpi=dpi, format="png")
     plt.close(fig)
     return out
+
+
+def _footprint(xy: np.ndarray) -> np.ndarray:
+    """The closed convex hull `(K + 1, 2)` of points `(M, 2)` (the points themselves when fewer
+    than 3 or all on a line)."""
+    from scipy.spatial import ConvexHull, QhullError
+
+    if len(xy) < 3:
+        return np.vstack([xy, xy[:1]])
+    try:
+        hull = ConvexHull(xy)
+    except QhullError:
+        return np.vstack([xy, xy[:1]])
+    ring = xy[hull.vertices]
+    return np.vstack([ring, ring[:1]])
