@@ -124,7 +124,7 @@ COMMANDS = {
                               "[checkpoint=DIR edit_checkpoint=DIR|null limit=N out=STEM "
                               "force=true] (configs/eval/tasks.yaml)",
                               lambda o: __import__("msq.eval.tasks", fromlist=["main"]).main(o),
-                              lambda: _schema("msq.eval.tasks", "TasksEvalConfig",
+                              lambda: _schema("msq.eval.tasks_config", "TasksEvalConfig",
                                               "eval/tasks")),
     "train-evaluator": Command("train the text-motion evaluator: data=DIR heldout=DIR out=DIR "
                                "(configs/eval/evaluator.yaml)",

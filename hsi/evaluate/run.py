@@ -117,17 +117,11 @@ def parse_shard(text: str) -> tuple[int, int]:
 
 
 # -- one case -----------------------------------------------------------------------------------
-_DATASETS: dict[tuple, Any] = {}
-
-
 def dataset_of(cfg: EvaluateConfig) -> Any:
-    key = (cfg.data, cfg.format, cfg.split, cfg.scannet, cfg.smplx, cfg.allow_pickle)
-    if key not in _DATASETS:
-        from hsi.synth.humanise import open_dataset
+    from hsi.synth.humanise import shared_dataset
 
-        _DATASETS[key] = open_dataset(cfg.data, cfg.format, cfg.split, scannet=cfg.scannet,
-                                      smplx=cfg.smplx, allow_pickle=cfg.allow_pickle)
-    return _DATASETS[key]
+    return shared_dataset(str(cfg.data), cfg.format, cfg.split, scannet=cfg.scannet,
+                          smplx=cfg.smplx, allow_pickle=cfg.allow_pickle)
 
 
 def case_seed(seed: int, run: int, index: int) -> int:

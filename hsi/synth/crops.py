@@ -56,17 +56,12 @@ def _crop_job(args: tuple[Source, str, int, int, bool, str]) -> str:
     return path.name
 
 
-_DATASETS: dict[tuple[Source, str], Any] = {}
-
-
 def _dataset(source: Source, split: str) -> Any:
-    from hsi.synth.humanise import open_dataset
+    from hsi.synth.humanise import shared_dataset
 
-    if (source, split) not in _DATASETS:
-        root, fmt, scannet, smplx, pickle = source
-        _DATASETS[source, split] = open_dataset(root, fmt, split, scannet=scannet, smplx=smplx,
-                                                allow_pickle=pickle, key="dataset")
-    return _DATASETS[source, split]
+    root, fmt, scannet, smplx, pickle = source
+    return shared_dataset(root, fmt, split, scannet=scannet, smplx=smplx, allow_pickle=pickle,
+                          key="dataset")
 
 
 def build_cache(root: str | os.PathLike | Source, split: str, out: str | os.PathLike, *,

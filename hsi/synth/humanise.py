@@ -28,6 +28,7 @@ Reading the release's pickles safely and turning SMPL-X parameters into joints i
 from __future__ import annotations
 
 import csv
+import functools
 import io
 import json
 import os
@@ -359,3 +360,13 @@ def open_dataset(root: str | os.PathLike, fmt: str = "auto", split: str = "test"
         return AffordMotionDataset(root, scannet, split=split, scene_cache=scene_cache)
     return HumaniseDataset(root, scannet, smplx, split=split, allow_pickle=allow_pickle,
                            scene_cache=scene_cache)
+
+
+@functools.lru_cache(maxsize=8)
+def shared_dataset(root: str, fmt: str = "auto", split: str = "test", *,
+                   scannet: str | None = None, smplx: str | None = None,
+                   allow_pickle: bool = False, key: str = "data") -> Any:
+    """`open_dataset`, opened once per process and arguments: the case runners and crop
+    builders of one process (and its forked workers) share its readers and scene cache."""
+    return open_dataset(root, fmt, split, scannet=scannet, smplx=smplx,
+                        allow_pickle=allow_pickle, key=key)

@@ -125,7 +125,8 @@ def test_resume_reuses_a_finished_section_unless_forced_or_changed(setup, table)
     changed = _run(setup, "table", sections="[t2m]", repeats=2)   # other settings: recomputed
     assert changed["sections"]["t2m"]["reused"] is False
     assert changed["sections"]["t2m"]["rows"]["ours"]["fid"]["mean"] != 123.0
-    from msq.eval.tasks import section_settings, tasks_config
+    from msq.eval.tasks import section_settings
+    from msq.eval.tasks_config import tasks_config
 
     cfg = tasks_config(_overrides(setup, "table"))
     before = section_settings(cfg, "t2m")
@@ -145,7 +146,7 @@ def test_no_edit_checkpoint_says_not_run(setup):
 
 def test_bad_config_errors_clearly(setup, tmp_path, capsys):
     from msq.cli import main
-    from msq.eval.tasks import check_config, tasks_config
+    from msq.eval.tasks_config import check_config, tasks_config
 
     with pytest.raises(ConfigError, match=r"checkpoint=.*nope: not found; expected a generator"):
         check_config(tasks_config(_overrides(setup, "x", checkpoint=tmp_path / "nope")))
