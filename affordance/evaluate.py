@@ -162,6 +162,8 @@ def check_config(cfg: EvalConfig) -> None:
 
 
 if __name__ == "__main__":
-    from msq.verbs import main_module
+    from msq.verbs import Keys, main_module
 
-    sys.exit(main_module("python -m affordance.evaluate", main))
+    sys.exit(main_module("python -m affordance.evaluate", main,
+                         keys=Keys(EvalConfig, "eval/affordance"),
+                         about="Score a stage-1 model on cached test crops."))

@@ -179,6 +179,8 @@ def main(argv: list[str] | None = None) -> None:
 
 
 if __name__ == "__main__":
-    from msq.verbs import main_module
+    from msq.verbs import Keys, main_module
 
-    sys.exit(main_module("python -m affordance.train", main))
+    sys.exit(main_module("python -m affordance.train", main,
+                         keys=Keys(TrainConfig, "train/affordance"),
+                         about="Train the stage-1 model on cached crops."))

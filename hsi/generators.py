@@ -38,8 +38,10 @@ class GeneratorError(ValueError):
     """A generator that cannot run: no bundle, a bundle of the wrong kind, a bad option."""
 
 
-def bundle_folder(options: dict[str, Any]) -> Path:
-    folder = checkpoint_path(options.get("checkpoint") or DEFAULT_CHECKPOINT)
+def bundle_folder(options: dict[str, Any], default: str = DEFAULT_CHECKPOINT) -> Path:
+    """The bundle folder `options["checkpoint"]` names (None: the generator's `default`),
+    checked to hold a generator bundle."""
+    folder = checkpoint_path(options.get("checkpoint") or default)
     if not (folder / "config.json").is_file():
         raise GeneratorError(f"checkpoint={folder}: no generator bundle there (a folder with "
                              "config.json, model.safetensors and tokenizer/); train one with "
@@ -68,15 +70,16 @@ def _load(folder: str) -> Generator:
     return load_generator(folder)
 
 
-def load_bundle(options: dict[str, Any]) -> Generator:
+def load_bundle(options: dict[str, Any], default: str = DEFAULT_CHECKPOINT) -> Generator:
     """The generator bundle named by `options["checkpoint"]` (cached per folder)."""
-    return _load(str(bundle_folder(options)))
+    return _load(str(bundle_folder(options, default)))
 
 
-def bundle_timing(options: dict[str, Any]) -> tuple[float, float]:
+def bundle_timing(options: dict[str, Any], default: str = DEFAULT_CHECKPOINT
+                  ) -> tuple[float, float]:
     """(frame rate, longest window in seconds) of the bundle, read from its config files
     without loading any weights (the planner needs them before generation)."""
-    folder = bundle_folder(options)
+    folder = bundle_folder(options, default)
     cfg = json.loads((folder / "config.json").read_text())
     tok = json.loads((folder / "tokenizer" / "config.json").read_text())
     fps = float(tok["config"].get("fps") or 20.0)
@@ -87,7 +90,7 @@ def bundle_timing(options: dict[str, Any]) -> tuple[float, float]:
     return fps, frames / fps
 
 
-def _sampling(options: dict[str, Any]) -> dict[str, Any]:
+def sampling(options: dict[str, Any]) -> dict[str, Any]:
     return {"steps": int(options.get("steps", 5)), "cfg_scale": float(options.get("cfg", 4.0)),
             "temperature": float(options.get("temperature", 1.0)),
             "top_k": options.get("top_k"), "precision": options.get("precision", "fp32")}
@@ -109,7 +112,7 @@ def _free(gen: Generator, job: GenerationJob) -> list[Motion]:
     motions = generate(gen, [job.grounding.motion_text] * job.samples, seed=job.seed,
                        redraw_frames=job.frame_hook,
                        redraw_rounds=int(job.options.get("redraw_rounds", 1)),
-                       **_sampling(job.options))
+                       **sampling(job.options))
     plan = job.plan
     return [m.copy(joints=place_at(m.joints, plan.start_xy, plan.start_yaw),
                    meta=dict(m.meta, generator="control", mode="text only, placed at the start"))
@@ -133,7 +136,7 @@ def control(job: GenerationJob) -> list[Motion]:
                             root=job.options.get("root", "trajectory"),
                             redraw_frames=job.frame_hook,
                             redraw_rounds=int(job.options.get("redraw_rounds", 1)),
-                            **_sampling(job.options))
+                            **sampling(job.options))
     return [m.copy(meta=dict(m.meta, generator="control")) for m in motions]
 
 

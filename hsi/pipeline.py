@@ -68,7 +68,8 @@ class PipelineConfig:
     crop_size: float = 4.0
     crop_points: int = 8192
     fps: float = 30.0
-    checkpoint: str = "checkpoints/msq-t2m"
+    checkpoint: str | None = None     # the generator bundle; None = the generator's own
+    follow: str = "none"              # generator=scene: "plan" fixes the planned pelvis path
     steps: int = 5
     cfg: float = 4.0
     temperature: float = 1.0
@@ -99,6 +100,8 @@ class PipelineConfig:
         if self.root not in ("trajectory", "generated"):
             raise PipelineError(f"root={self.root!r}: expected one of ['trajectory', "
                                 "'generated']")
+        if self.follow not in ("none", "plan"):
+            raise PipelineError(f"follow={self.follow!r}: expected one of ['none', 'plan']")
         if self.target is not None and self.target < 0:
             raise PipelineError(f"target={self.target}: expected an instance id (>= 0)")
         from msq.task_configs import check_sampling
@@ -109,7 +112,8 @@ class PipelineConfig:
             raise PipelineError(str(err)) from None
 
     def generation_options(self) -> dict[str, Any]:
-        return {"checkpoint": self.checkpoint, "steps": self.steps, "cfg": self.cfg,
+        return {"checkpoint": self.checkpoint, "follow": self.follow, "steps": self.steps,
+                "cfg": self.cfg,
                 "temperature": self.temperature, "top_k": self.top_k,
                 "precision": self.precision, "root": self.root}
 

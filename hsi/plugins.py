@@ -5,9 +5,10 @@ does not import torch to find a scorer, and no built-in module imports this one 
 
 Built-ins: scene_loader demo / scannet / npz / layout / mesh (`hsi.scene_loaders`) and "auto";
 scorer proxy / humanise (`hsi.scoring.scorer`); exporter npz / bvh / glb / json (`hsi.export`);
-planner astar (`hsi.planners`); generator control (`hsi.generators`); sampler_hook rerank /
-resample (`hsi.hooks`). Third-party plugins come through the entry-point group
-`msq_hsi.plugins` (`hsi.registry`); an entry point is named `<kind>.<name>`, e.g.
+planner astar (`hsi.planners`); generator control (`hsi.generators`) and scene
+(`hsi.stage2.generator`); sampler_hook rerank / resample (`hsi.hooks`). Third-party plugins
+come through the entry-point group `msq_hsi.plugins` (`hsi.registry`); an entry point is named
+`<kind>.<name>`, e.g.
 
     [project.entry-points."msq_hsi.plugins"]
     "scene_loader.matterport" = "my_pkg.loaders:load_matterport"
@@ -39,6 +40,7 @@ def _builtins(kind: str) -> None:
         import hsi.planners  # noqa: F401
     elif kind == "generator":
         import hsi.generators  # noqa: F401
+        import hsi.stage2.generator  # noqa: F401
     elif kind == "sampler_hook":
         import hsi.hooks  # noqa: F401
 

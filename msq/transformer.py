@@ -69,7 +69,9 @@ class Condition:
 
     text (B, Dt) sentence embeddings; words (B, L, Dt) word tokens with words_mask (B, L) bool
     (msq.text.TextEncoder.encode gives all three); scene (B, N, Ds) with scene_mask (B, N);
-    source: per scale (B, n_s) ids, -1 padded (a source motion's tokens, for editing).
+    source: per scale (B, n_s) ids, -1 padded (a source motion's tokens, for editing);
+    text_mask (B,) bool: False drops a sample's sentence and word tokens alone (condition
+    dropout per condition: text and scene each, for guidance on each).
     """
 
     text: Tensor | None = None
@@ -78,6 +80,7 @@ class Condition:
     scene: Tensor | None = None
     scene_mask: Tensor | None = None
     source: list[Tensor] | None = None
+    text_mask: Tensor | None = None
 
     @classmethod
     def from_text(cls, encoded: tuple[Tensor, Tensor, Tensor]) -> Condition:
@@ -235,14 +238,16 @@ class MaskedTransformer(nn.Module):
         toks = [self.null.expand(batch, 1, -1)]
         masks = [torch.ones(batch, 1, dtype=torch.bool, device=dev)]
         cond = cond or Condition()
+        said = (torch.ones(batch, dtype=torch.bool, device=dev) if cond.text_mask is None
+                else cond.text_mask.bool().to(dev))
         if cond.text is not None:
             toks.append((self.text_proj(cond.text) + self._type("text", cond.text))[:, None])
-            masks.append(torch.ones(batch, 1, dtype=torch.bool, device=dev))
+            masks.append(said[:, None])
         if cond.words is not None and self.word_proj is not None:
             m = cond.words_mask
             toks.append(self.word_proj(cond.words) + self._type("word", cond.words))
-            masks.append(m.bool() if m is not None else torch.ones(cond.words.shape[:2],
-                                                                   dtype=torch.bool, device=dev))
+            masks.append((m.bool() if m is not None else torch.ones(
+                cond.words.shape[:2], dtype=torch.bool, device=dev)) & said[:, None])
         if cond.scene is not None:
             if self.scene_proj is None:
                 raise ValueError("this model has no scene input (scene_dim = 0)")

@@ -189,7 +189,7 @@ def key_rows(spec: Keys) -> list[KeyRow]:
 
 def verb_help(prog: str, verb: str, cmd: Command) -> str:
     """The text of `prog VERB --help`."""
-    lines = [f"usage: {prog} {verb} [key=value ...]", "", cmd.help]
+    lines = [f"usage: {' '.join(p for p in (prog, verb) if p)} [key=value ...]", "", cmd.help]
     specs = cmd.keys() if cmd.keys is not None else ()
     for spec in [specs] if isinstance(specs, Keys) else specs:
         rows = key_rows(spec)
@@ -244,12 +244,18 @@ def main_for(prog: str, commands: dict[str, Command], argv: Sequence[str] | None
 
 
 def main_module(prog: str, run: Callable[[list[str]], Any],
-                argv: Sequence[str] | None = None) -> int:
+                argv: Sequence[str] | None = None, keys: Keys | None = None,
+                about: str = "") -> int:
     """`python -m MODULE key=value ...` for a module whose `main(argv)` composes its own config
-    (affordance.train, affordance.evaluate, hsi.synth.crops): the same one-line errors and exit
-    codes as a verb of `main_for`, instead of a traceback for a mistyped key or a missing
-    folder. `prog` names the command in the message (e.g. "python -m affordance.train")."""
+    (affordance.train, affordance.evaluate, hsi.synth.crops, hsi.stage2.train): the same
+    one-line errors and exit codes as a verb of `main_for`, instead of a traceback for a
+    mistyped key or a missing folder, and `--help` listing `keys` under the line `about`.
+    `prog` names the command in the message (e.g. "python -m affordance.train")."""
     args = list(sys.argv[1:] if argv is None else argv)
+    if keys is not None and any(a in HELP_FLAGS for a in args):
+        return _guarded(prog, lambda: print(verb_help(prog, "", Command(about, run,
+                                                                       lambda: keys)),
+                                            flush=True))
     return _guarded(prog, lambda: run(args))
 
 

@@ -2,8 +2,9 @@
 
     python tools/bench_pipeline.py [--cold-runs 3] [--suite configs/suites/demo_rooms.yaml]
                                    [--rerank 8] [--limit N] [--threads 2]
+                                   [--generator control|scene] [--follow none|plan]
 
-1. Cold start: `hsi generate` in a new process each time (`generator=control`, no render, the
+1. Cold start: `hsi generate` in a new process each time (`--generator`, no render, the
    shipped bundle, demo:living_room, "sit on the sofa"): wall time of the whole process and the
    per-stage times the pipeline reports (load scene, ground, plan, crop, generate, hooks,
    score, export), each run and the median of `--cold-runs`; `--empty-cache` gives every run a
@@ -37,7 +38,7 @@ from msq_hsi.paths import CHECKOUT  # noqa: E402
 FIGURES = ("goal_distance", "contact", "non_collision", "foot_skating")
 
 
-def cold(runs: int, empty_cache: bool) -> None:
+def cold(runs: int, empty_cache: bool, settings: list[str]) -> None:
     import os
 
     rows, walls, stages = [], [], []
@@ -47,7 +48,8 @@ def cold(runs: int, empty_cache: bool) -> None:
             t0 = time.perf_counter()
             proc = subprocess.run([str(CHECKOUT / ".venv" / "bin" / "hsi"), "generate",
                                    "scene=demo:living_room", "text=sit on the sofa",
-                                   "start=[2.2,-1.4]", f"out={tmp}"], capture_output=True,
+                                   "start=[2.2,-1.4]", f"out={tmp}", *settings],
+                                  capture_output=True,
                                   text=True, cwd=CHECKOUT, env=env)
             wall = time.perf_counter() - t0
             if proc.returncode:
@@ -62,14 +64,15 @@ def cold(runs: int, empty_cache: bool) -> None:
         f"{statistics.median(s.get(n, 0.0) for s in stages):.2f}"
         for n in ("load scene", "ground", "plan", "crop", "generate", "score", "export")])
     state = "empty text cache" if empty_cache else "text embedding in the disk cache"
-    print_table(f"hsi generate, cold (new process, no render, {state}), seconds",
+    print_table(f"hsi generate {' '.join(settings)}, cold (new process, no render, {state}), "
+                "seconds",
                 ["run", "process wall", "load scene", "ground", "plan", "crop", "generate",
                  "score", "export"], rows)
     print("\nThe rest of the process wall time is Python start-up and imports (torch, hydra, "
           "trimesh) and the bundle and text encoder loads inside 'generate'.\n")
 
 
-def suite(path: Path, rerank: int, limit: int | None) -> None:
+def suite(path: Path, rerank: int, limit: int | None, generator: str, follow: str) -> None:
     from hsi.hooks import Rerank
     from hsi.pipeline import PipelineConfig, run
     from scenes.demo import demo_scene
@@ -82,7 +85,8 @@ def suite(path: Path, rerank: int, limit: int | None) -> None:
     t0 = time.perf_counter()
     for i, (room, text, want) in enumerate(cases):
         for name, hooks in (("none", []), ("rerank", ["rerank"])):
-            cfg = PipelineConfig(scene=room, text=text, seed=i, hooks=hooks,
+            cfg = PipelineConfig(scene=room, text=text, seed=i, hooks=hooks, generator=generator,
+                                 follow=follow,
                                  hook_options={"rerank": {"n": rerank}} if hooks else {})
             r = run(cfg, scene=scenes[room])
             if r.grounding.target_id != want:
@@ -109,7 +113,8 @@ def suite(path: Path, rerank: int, limit: int | None) -> None:
             sub = [x for x in items if x["action"] == action]
             if sub:
                 rows.append(row(f"{name}: {action}", sub))
-    print_table(f"the suite {path.name} ({len(cases)} cases, generator=control, rerank n="
+    print_table(f"the suite {path.name} ({len(cases)} cases, generator={generator} follow="
+                f"{follow}, rerank n="
                 f"{rerank}), means", ["hooks: rows", "cases", *FIGURES, "rerank cost",
                                       "s/case"], rows)
     chosen = np.array([x["cost"] for x in out["rerank"]])
@@ -128,6 +133,8 @@ def main() -> None:
     ap.add_argument("--threads", type=int, default=2)
     ap.add_argument("--skip-cold", action="store_true")
     ap.add_argument("--skip-suite", action="store_true")
+    ap.add_argument("--generator", default="control")
+    ap.add_argument("--follow", default="none", help="generator=scene: none | plan")
     ap.add_argument("--empty-cache", action="store_true",
                     help="a fresh text-embedding cache for every cold run")
     args = ap.parse_args()
@@ -135,9 +142,10 @@ def main() -> None:
 
     torch.set_num_threads(args.threads)
     if not args.skip_cold:
-        cold(args.cold_runs, args.empty_cache)
+        cold(args.cold_runs, args.empty_cache, [f"generator={args.generator}",
+                                                f"follow={args.follow}"])
     if not args.skip_suite:
-        suite(Path(args.suite), args.rerank, args.limit)
+        suite(Path(args.suite), args.rerank, args.limit, args.generator, args.follow)
 
 
 if __name__ == "__main__":

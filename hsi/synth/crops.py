@@ -124,6 +124,8 @@ def main(argv: list[str] | None = None) -> None:
 
 
 if __name__ == "__main__":
-    from msq.verbs import main_module
+    from msq.verbs import Keys, main_module
 
-    sys.exit(main_module("python -m hsi.synth.crops", main))
+    sys.exit(main_module("python -m hsi.synth.crops", main,
+                         keys=Keys(CropsConfig, "synth/crops"),
+                         about="Cache stage-1 / stage-2 training crops from a dataset."))

@@ -64,15 +64,21 @@ def _channel_joint() -> np.ndarray:
     return owner
 
 
-def uniform_skeleton(joints: np.ndarray, bone_lengths: np.ndarray = CANONICAL_BONE_LENGTHS
-                     ) -> np.ndarray:
-    """Retarget joints `(T, 22, 3)` to the body with `bone_lengths` `(22,)`, keeping every bone's
-    direction; the root trajectory is scaled by the ratio of leg lengths, as HumanML3D does."""
+def leg_scale(joints: np.ndarray, bone_lengths: np.ndarray = CANONICAL_BONE_LENGTHS) -> float:
+    """The factor `uniform_skeleton` scales the root trajectory of joints `(T, 22, 3)` by: the
+    target body's leg length over the motion's (median over frames)."""
     src_leg = np.median(
         np.linalg.norm(joints[:, 5] - joints[:, 2], axis=-1)
         + np.linalg.norm(joints[:, 8] - joints[:, 5], axis=-1)
     )
-    scale = (bone_lengths[5] + bone_lengths[8]) / max(src_leg, 1e-8)
+    return float((bone_lengths[5] + bone_lengths[8]) / max(src_leg, 1e-8))
+
+
+def uniform_skeleton(joints: np.ndarray, bone_lengths: np.ndarray = CANONICAL_BONE_LENGTHS
+                     ) -> np.ndarray:
+    """Retarget joints `(T, 22, 3)` to the body with `bone_lengths` `(22,)`, keeping every bone's
+    direction; the root trajectory is scaled by the ratio of leg lengths, as HumanML3D does."""
+    scale = leg_scale(joints, bone_lengths)
     out = np.empty_like(joints)
     out[:, 0] = joints[:, 0] * scale
     for j in range(1, NUM_JOINTS):

@@ -67,6 +67,7 @@ from msq.tasks.common import (
 )
 
 if TYPE_CHECKING:
+    from msq.transformer import Condition
     from msq.transformer_io import Generator
 
 HEADING_MIN_M = 0.05     # travel (m) that defines the trajectory's initial heading
@@ -195,12 +196,14 @@ def control_batch(gen: Generator, trajectory: Any, text: str | None = None, *, n
                   length: int | None = None, steps: int = 5, temperature: float = 1.0,
                   top_k: int | None = None, cfg_scale: float = 1.0, seed: int | None = 0,
                   precision: str = "fp32", heading: Any = "travel", root: str = "trajectory",
-                  redraw_frames: FrameHook | None = None, redraw_rounds: int = 1
-                  ) -> list[Motion]:
+                  redraw_frames: FrameHook | None = None, redraw_rounds: int = 1,
+                  condition: Condition | None = None) -> list[Motion]:
     """`num` motions whose pelvis follows `trajectory` `(T, 3)` (metres, z-up, tokenizer fps),
     in the asked frame; each motion's meta has `pelvis_error_cm` (mean over the T asked frames)
     and `generated_pelvis_error_cm` (the root the tokens alone decode to). `length` frames >= T
-    (None = T). See the module doc for the alignment, `heading`, `root` and the redraw seat."""
+    (None = T). See the module doc for the alignment, `heading`, `root` and the redraw seat.
+    `condition`: extra condition inputs for `num` samples beside the text (scene tokens, in the
+    canonical frame `canonical_transform(trajectory, heading)` gives)."""
     check_bundle(gen)
     if root not in ROOTS:
         raise TaskError(f"root={root!r}: expected one of {list(ROOTS)}")
@@ -225,6 +228,10 @@ def control_batch(gen: Generator, trajectory: Any, text: str | None = None, *, n
     traj_ids = [i.expand(int(num), -1).clone() for i in encode_ids(gen, feats)]
     text = text_or_empty(text)
     cond = text_condition(gen, [text] * int(num))[0] if text is not None else None
+    if condition is not None:
+        from msq.tasks.generate import with_condition
+
+        cond = with_condition(cond, condition) if cond is not None else condition
     fixed_mask = [torch.zeros_like(i, dtype=torch.bool) for i in traj_ids]
     fixed_mask[0] = traj_ids[0] >= 0
     counts = token_counts(gen, [frames] * int(num))

@@ -69,7 +69,41 @@ class TrainConfig:
     stop_at: int = 0                                # stop (and save) after this step; 0 = steps
     resume: bool = True                             # continue from out/ckpt when present
     progress: bool = True
+    init: str | None = None                         # tokenizer folder to start from (fine-tune)
+    finetune: str = "all"                           # with init: all | decoder (ids unchanged)
+    loss_weights: dict = field(default_factory=dict)  # with init: e.g. {drift_weight: 20}
     tokenizer: TokenizerConfig = field(default_factory=TokenizerConfig)
+
+
+LOSS_WEIGHTS = ("commit_weight", "partial_weight", "velocity_weight", "root_weight",
+                "drift_weight")
+FINETUNE = ("all", "decoder")
+
+
+def initial_model(cfg: TrainConfig, tok_cfg: TokenizerConfig) -> MSQTokenizer:
+    """A new tokenizer of `tok_cfg`, or (`init`) the one in that folder with its weights and
+    normalisation and the loss weights of `loss_weights`; `finetune=decoder` freezes everything
+    but the decoder, so every motion keeps its ids (bundles trained on them stay valid) while
+    the decoding improves."""
+    if cfg.finetune not in FINETUNE:
+        raise ValueError(f"finetune={cfg.finetune!r}: expected one of {list(FINETUNE)}")
+    if not cfg.init:
+        if cfg.finetune != "all" or cfg.loss_weights:
+            raise ValueError("finetune= and loss_weights= need init=DIR (the tokenizer to "
+                             "start from)")
+        return MSQTokenizer(tok_cfg)
+    bad = sorted(set(cfg.loss_weights) - set(LOSS_WEIGHTS))
+    if bad:
+        raise ValueError(f"loss_weights: unknown {bad}; expected some of {list(LOSS_WEIGHTS)}")
+    base = MSQTokenizer.from_pretrained(cfg.init)
+    conf = TokenizerConfig(**{**asdict(base.config),
+                              **{k: float(v) for k, v in cfg.loss_weights.items()}})
+    model = MSQTokenizer(conf, preset=base.preset)
+    model.load_state_dict(base.state_dict())
+    if cfg.finetune == "decoder":
+        for name, p in model.named_parameters():
+            p.requires_grad_(name.startswith("decoder."))
+    return model
 
 
 class _LossOnly(nn.Module):
@@ -122,11 +156,14 @@ class EMA:
     def __init__(self, model: nn.Module, decay: float) -> None:
         self.model, self.decay = model, decay
         self.state = {k: v.detach().clone() for k, v in model.state_dict().items()}
+        # frozen parameters (a decoder-only fine-tune) are copied: an average of a constant
+        # is that constant only up to float rounding, and a frozen encoder must keep its ids
+        self.frozen = {k for k, p in model.named_parameters() if not p.requires_grad}
 
     @torch.no_grad()
     def update(self) -> None:
         for k, v in self.model.state_dict().items():
-            if v.dtype.is_floating_point:
+            if v.dtype.is_floating_point and k not in self.frozen:
                 self.state[k].mul_(self.decay).add_(v.detach(), alpha=1 - self.decay)
             else:
                 self.state[k].copy_(v)
@@ -174,20 +211,22 @@ def train(cfg: TrainConfig) -> Path:
     torch.manual_seed(cfg.seed)
     torch.use_deterministic_algorithms(True, warn_only=True)
 
-    model = MSQTokenizer(tok_cfg)
+    model = initial_model(cfg, tok_cfg)
     train_set, held = build_data(cfg, model)
     longest = max(len(c.features) for c in train_set.clips)
     if cfg.window > longest:  # most likely frames taken for another unit; said before step 0
         raise ValueError(f"window={cfg.window} frames is longer than every training motion "
                          f"(the longest has {longest} frames at {model.fps:g} fps); lower "
                          "window= (frames at the tokenizer's rate)")
-    mean, std = D.feature_stats(train_set.clips, model.model_space)
-    model.set_normalization(mean, std, eps=cfg.std_floor)
+    if not cfg.init:  # a fine-tune keeps the statistics its ids were made with
+        mean, std = D.feature_stats(train_set.clips, model.model_space)
+        model.set_normalization(mean, std, eps=cfg.std_floor)
     model.to(dist.device).train()
     net: nn.Module = _LossOnly(model)
     if dist.world > 1:
         net = nn.parallel.DistributedDataParallel(net)
-    opt = torch.optim.AdamW(model.parameters(), lr=cfg.lr, betas=tuple(cfg.betas),
+    opt = torch.optim.AdamW([p for p in model.parameters() if p.requires_grad], lr=cfg.lr,
+                            betas=tuple(cfg.betas),
                             weight_decay=cfg.weight_decay, foreach=False)
     ema = EMA(model, cfg.ema) if cfg.ema > 0 else None
 

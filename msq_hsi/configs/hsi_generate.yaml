@@ -8,7 +8,7 @@ target: null              # instance id to act on instead of the one the sentenc
 start: null               # [x, y] start on the floor (m, scene frame); null = a seeded free spot 2-3.5 m away
 num: 1                    # motions to return (each with its scores)
 seed: 0                   # seed of the start spot, the sampler and the scene points
-generator: control        # generator plugin: control (planned pelvis path through MSQ trajectory control)
+generator: control        # generator plugin: control (planned pelvis path through MSQ trajectory control) | scene (stage 2: text + affordance tokens)
 planner: astar            # planner plugin
 hooks: []                 # sampler_hook plugins, e.g. [rerank] or [rerank, resample]
 affordance: model         # scene condition: model (stage 1's map) | oracle (affordance_motion's) | none
@@ -17,7 +17,8 @@ points: 8192              # scene points sampled for scoring (whole scene, seede
 crop_size: 4.0            # m, side of afford-motion's crop square around the plan
 crop_points: 8192         # points in the crop
 fps: 30.0                 # output frame rate (HSI data rate)
-checkpoint: checkpoints/msq-t2m   # generator bundle
+checkpoint: null          # generator bundle; null = the generator's own (control: checkpoints/msq-t2m, scene: checkpoints/msq-hsi)
+follow: none              # scene: none (the tokens choose the path) | plan (the planned pelvis path as fixed scale-1 tokens)
 steps: 5                  # K sampling iterations
 cfg: 4.0                  # classifier-free guidance scale (1 = none)
 temperature: 1.0          # sampling temperature (>= 0; 0 = greedy)

@@ -137,3 +137,17 @@ def test_compose_errors_name_the_key(args, message) -> None:
 def test_compose_without_yaml_takes_strings_verbatim() -> None:
     cfg = compose(None, ["path=/my data (v2)/x: y.npz", "opts={a: 1}", "inner.size=5"], _Schema)
     assert cfg.path == "/my data (v2)/x: y.npz" and cfg.opts == {"a": 1} and cfg.inner.size == 5
+
+
+@pytest.mark.parametrize("module, key", [("affordance.train", "rewrite_share"),
+                                         ("affordance.evaluate", "checkpoint"),
+                                         ("hsi.synth.crops", "train_crops"),
+                                         ("hsi.stage2.train", "predicted_share")])
+def test_python_m_modules_list_their_keys(module, key) -> None:
+    """`python -m MODULE --help` lists the module's keys (their usage line promises it)."""
+    proc = subprocess.run([sys.executable, "-m", module, "--help"], capture_output=True,
+                          text=True, timeout=120)
+    assert proc.returncode == 0, proc.stderr
+    assert proc.stdout.startswith(f"usage: python -m {module} [key=value ...]")
+    line = next(x for x in proc.stdout.splitlines() if x.strip().startswith(key + " "))
+    assert len(line.split()) >= 4        # key, type, default and its doc

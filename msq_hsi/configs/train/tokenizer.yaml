@@ -35,3 +35,6 @@ max_minutes: 0.0                  # wall budget; the run stops and saves after i
 stop_at: 0                        # stop (and save) after this step, lr schedule unchanged; 0 = steps
 resume: true                      # continue from out/ckpt when present
 progress: true                    # tqdm bar (else a printed line per logged step)
+init: null                        # a tokenizer folder to fine-tune (its weights and normalisation)
+finetune: all                     # with init: all | decoder (encoders and FSQ frozen: ids unchanged)
+loss_weights: {}                  # with init: loss weights to change, e.g. {drift_weight: 20.0}

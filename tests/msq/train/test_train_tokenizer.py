@@ -115,3 +115,26 @@ def test_ddp_two_cpu_ranks_stay_identical(corpus: Path, tmp_path: Path) -> None:
     sums = json.loads((tmp_path / "replicas.json").read_text())
     assert len(sums) == 2 and sums[0] == sums[1]
     assert "2 process(es)" in res.stdout
+
+
+def test_a_decoder_fine_tune_keeps_every_id(corpus: Path, tmp_path: Path) -> None:
+    """init= + finetune=decoder: the encoders and FSQ do not move, so every motion keeps its
+    ids (bundles trained on them stay valid), the decoder does, the statistics are the init's
+    and the new loss weight is in the config."""
+    first = train(train_config(_args(corpus, tmp_path / "a", 3)))
+    tuned = train(train_config(_args(corpus, tmp_path / "b", 6, f"init={first}",
+                                     "finetune=decoder", "loss_weights={velocity_weight: 2.0}",
+                                     "lr=1e-2")))
+    a, b = MSQTokenizer.from_pretrained(first), MSQTokenizer.from_pretrained(tuned)
+    sa, sb = a.state_dict(), b.state_dict()
+    moved = [k for k in sa if not torch.equal(sa[k], sb[k])]
+    assert moved and all(k.startswith("decoder.") for k in moved)
+    assert b.config.velocity_weight == 2.0 and torch.equal(a.mean, b.mean)
+    feats = torch.from_numpy(a.representation.encode(Motion.load(
+        sorted(corpus.glob("*.npz"))[0]).joints))[None]
+    assert all(torch.equal(x, y) for x, y in zip(a.encode(feats), b.encode(feats), strict=True))
+    with pytest.raises(ValueError, match="finetune= and loss_weights= need init=DIR"):
+        train(train_config(_args(corpus, tmp_path / "c", 2, "finetune=decoder")))
+    with pytest.raises(ValueError, match=r"loss_weights: unknown \['width'\]"):
+        train(train_config(_args(corpus, tmp_path / "d", 2, f"init={first}",
+                                 "loss_weights={width: 2}")))
