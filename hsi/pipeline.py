@@ -70,6 +70,8 @@ class PipelineConfig:
     fps: float = 30.0
     checkpoint: str | None = None     # the generator bundle; None = the generator's own
     follow: str = "none"              # generator=scene: "plan" fixes the planned pelvis path
+    guide: str | None = None          # generator=scene: what cfg amplifies: all | scene | text
+    #                                   (None = the generator's own: scene)
     steps: int = 5
     cfg: float = 4.0
     temperature: float = 1.0
@@ -102,6 +104,9 @@ class PipelineConfig:
                                 "'generated']")
         if self.follow not in ("none", "plan"):
             raise PipelineError(f"follow={self.follow!r}: expected one of ['none', 'plan']")
+        if self.guide not in (None, "all", "scene", "text"):
+            raise PipelineError(f"guide={self.guide!r}: expected one of ['all', 'scene', "
+                                "'text']")
         if self.target is not None and self.target < 0:
             raise PipelineError(f"target={self.target}: expected an instance id (>= 0)")
         from msq.task_configs import check_sampling
@@ -112,7 +117,8 @@ class PipelineConfig:
             raise PipelineError(str(err)) from None
 
     def generation_options(self) -> dict[str, Any]:
-        return {"checkpoint": self.checkpoint, "follow": self.follow, "steps": self.steps,
+        return {"checkpoint": self.checkpoint, "follow": self.follow, "guide": self.guide,
+                "steps": self.steps,
                 "cfg": self.cfg,
                 "temperature": self.temperature, "top_k": self.top_k,
                 "precision": self.precision, "root": self.root}

@@ -32,7 +32,7 @@ import torch
 from torch import Tensor
 
 from msq.masking import PAD, cosine_schedule
-from msq.transformer import Condition, MaskedTransformer
+from msq.transformer import COND_TYPES, Condition, MaskedTransformer
 
 
 class RedrawHook(Protocol):
@@ -265,11 +265,18 @@ class _ConditionTokens:
     def __init__(self, model: MaskedTransformer, cond: Condition | None, batch: int,
                  guided: bool, sp: Speedups) -> None:
         self.model, self.guided, self.batched = model, guided, sp.batch_guidance
-        self.cond = model.encode_condition(cond, batch)
-        # the unconditional pass: every condition token dropped but the null one, as in
-        # training's condition dropout
-        ctoks, cmask = self.cond
-        self.uncond = ctoks, torch.zeros_like(cmask)
+        ctoks, cmask, types = model.encode_condition_typed(cond, batch)
+        self.cond = ctoks, cmask
+        # the reference pass: every condition token dropped but the null one, as in training's
+        # condition dropout, or (`cond.guide_keep`) all but the kept types, so the guidance
+        # amplifies the other condition alone (trained by dropping each condition separately)
+        keep = tuple(cond.guide_keep) if cond is not None else ()
+        if set(keep) - set(COND_TYPES[1:]):
+            raise ValueError(f"guide_keep={list(keep)}: expected condition types among "
+                             f"{list(COND_TYPES[1:])}")
+        kept = [COND_TYPES.index(t) for t in keep]
+        ref = torch.isin(types, torch.tensor(kept, dtype=types.dtype, device=types.device))
+        self.uncond = ctoks, cmask & ref[None]
         self.uncond[1][:, 0] = True
         if guided and self.batched:
             self.both = torch.cat([ctoks, ctoks]), torch.cat([cmask, self.uncond[1]])

@@ -71,7 +71,10 @@ class Condition:
     (msq.text.TextEncoder.encode gives all three); scene (B, N, Ds) with scene_mask (B, N);
     source: per scale (B, n_s) ids, -1 padded (a source motion's tokens, for editing);
     text_mask (B,) bool: False drops a sample's sentence and word tokens alone (condition
-    dropout per condition: text and scene each, for guidance on each).
+    dropout per condition: text and scene each, for guidance on each). guide_keep: the condition
+    types (`COND_TYPES`) that classifier-free guidance's reference pass keeps: () = none (the
+    null token alone: guidance on everything), ("text", "word") = guidance on the rest (the
+    scene), ("scene",) = guidance on the text.
     """
 
     text: Tensor | None = None
@@ -81,6 +84,7 @@ class Condition:
     scene_mask: Tensor | None = None
     source: list[Tensor] | None = None
     text_mask: Tensor | None = None
+    guide_keep: tuple[str, ...] = ()
 
     @classmethod
     def from_text(cls, encoded: tuple[Tensor, Tensor, Tensor]) -> Condition:
@@ -234,20 +238,29 @@ class MaskedTransformer(nn.Module):
         """Condition -> tokens (B, C, W) and their key mask (B, C). `keep` (B,) bool: False drops
         a sample's conditions (all but the null token), for classifier-free guidance. Computed
         once per sampling run, not once per iteration."""
+        toks, mask, _ = self.encode_condition_typed(cond, batch, keep)
+        return toks, mask
+
+    def encode_condition_typed(self, cond: Condition | None, batch: int,
+                               keep: Tensor | None = None) -> tuple[Tensor, Tensor, Tensor]:
+        """`encode_condition` plus each token's type (C,) (an index into `COND_TYPES`)."""
         dev = self.null.device
         toks = [self.null.expand(batch, 1, -1)]
         masks = [torch.ones(batch, 1, dtype=torch.bool, device=dev)]
+        types = [0]
         cond = cond or Condition()
         said = (torch.ones(batch, dtype=torch.bool, device=dev) if cond.text_mask is None
                 else cond.text_mask.bool().to(dev))
         if cond.text is not None:
             toks.append((self.text_proj(cond.text) + self._type("text", cond.text))[:, None])
             masks.append(said[:, None])
+            types.append(1)
         if cond.words is not None and self.word_proj is not None:
             m = cond.words_mask
             toks.append(self.word_proj(cond.words) + self._type("word", cond.words))
             masks.append((m.bool() if m is not None else torch.ones(
                 cond.words.shape[:2], dtype=torch.bool, device=dev)) & said[:, None])
+            types += [2] * cond.words.shape[1]
         if cond.scene is not None:
             if self.scene_proj is None:
                 raise ValueError("this model has no scene input (scene_dim = 0)")
@@ -255,17 +268,19 @@ class MaskedTransformer(nn.Module):
             toks.append(self.scene_proj(cond.scene) + self._type("scene", cond.scene))
             masks.append(m.bool() if m is not None else torch.ones(cond.scene.shape[:2],
                                                                    dtype=torch.bool, device=dev))
+            types += [3] * cond.scene.shape[1]
         if cond.source is not None:
             if not self.config.source_motion:
                 raise ValueError("this model takes no source motion (source_motion = false)")
             real = real_mask(cond.source)
             toks.append(self.embed_motion(cond.source, real) + self.type_emb.weight[4])
             masks.append(torch.cat(real, 1))
+            types += [4] * int(sum(r.shape[1] for r in real))
         mask = torch.cat(masks, 1)
         if keep is not None:
             mask = mask & keep[:, None].to(dev)
             mask[:, 0] = True  # the null token stays
-        return torch.cat(toks, 1), mask
+        return torch.cat(toks, 1), mask, torch.tensor(types, device=dev)
 
     # ---- forward -----------------------------------------------------------------------------
 

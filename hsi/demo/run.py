@@ -38,6 +38,9 @@ class DemoConfig:
     start: list[float] = field(default_factory=lambda: [2.2, -1.4])
     seed: int = 0
     generator: str = "control"
+    scene_checkpoint: str = "checkpoints/msq-hsi"   # generator=scene's bundle (stage 2)
+    follow: str = "none"
+    guide: str = "scene"
     hooks: list[str] = field(default_factory=list)
     affordance: str = "model"
     affordance_checkpoint: str = "checkpoints/affordance"
@@ -189,8 +192,9 @@ def _pipeline_config(cfg: DemoConfig) -> Any:
                           start=list(cfg.start), seed=cfg.seed, generator=cfg.generator,
                           hooks=list(cfg.hooks), affordance=cfg.affordance,
                           affordance_checkpoint=cfg.affordance_checkpoint,
-                          checkpoint=cfg.tasks_checkpoint
-                          or "checkpoints/msq-t2m")
+                          checkpoint=(cfg.scene_checkpoint if cfg.generator == "scene" else
+                                      cfg.tasks_checkpoint or "checkpoints/msq-t2m"),
+                          follow=cfg.follow, guide=cfg.guide)
 
 
 def check_demo(cfg: DemoConfig) -> None:
@@ -211,6 +215,14 @@ def check_demo(cfg: DemoConfig) -> None:
             bundle_folder({"checkpoint": cfg.tasks_checkpoint})
         except GeneratorError as err:
             raise GeneratorError(str(err).replace("checkpoint=", "tasks_checkpoint=", 1)) \
+                from None
+    if cfg.generator == "scene":
+        from hsi.generators import GeneratorError, bundle_folder
+
+        try:
+            bundle_folder({"checkpoint": cfg.scene_checkpoint})
+        except GeneratorError as err:
+            raise GeneratorError(str(err).replace("checkpoint=", "scene_checkpoint=", 1)) \
                 from None
     check_source(cfg.affordance, cfg.affordance_checkpoint, None)
     for kind, names in (("generator", [cfg.generator]), ("sampler_hook", cfg.hooks),

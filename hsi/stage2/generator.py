@@ -12,6 +12,10 @@ top_k, precision, root, redraw_rounds as `control`, and
     follow  "none" (default): the motion goes where the tokens take it, for the plan's length
             "plan": the planned pelvis path as fixed scale-1 tokens (`msq.tasks.control`) with
             the scene tokens beside the text; `root` as in `control`
+    guide   what classifier-free guidance (`cfg`) amplifies: "scene" (default: against the
+            text alone), "all" (both conditions against none), "text" (against the scene
+            alone); stage 2
+            drops each condition separately in training, so each reference pass is one it knows
 A "free" instruction (an action the scene model was not trained for) is generated from the
 text alone (the scene tokens dropped, the model's text-only mode), at the length the bundle's
 estimator predicts, and flagged in each motion's meta (`fallback`).
@@ -35,6 +39,8 @@ if TYPE_CHECKING:
 
 DEFAULT_CHECKPOINT = "checkpoints/msq-hsi"
 FOLLOW = ("none", "plan")
+GUIDE = {"all": (), "scene": ("text", "word"), "text": ("scene",)}   # the reference keeps
+DEFAULT_GUIDE = "scene"
 TASK = "hsi"
 
 
@@ -116,6 +122,9 @@ def scene(job: GenerationJob) -> list[Motion]:
     follow = job.options.get("follow") or "none"
     if follow not in FOLLOW:
         raise GeneratorError(f"follow={follow!r}: expected one of {list(FOLLOW)}")
+    guide = job.options.get("guide") or DEFAULT_GUIDE
+    if guide not in GUIDE:
+        raise GeneratorError(f"guide={guide!r}: expected one of {list(GUIDE)}")
     gen = scene_bundle(job.options)
     plan, said = job.plan, job.grounding
     if plan is None:
@@ -130,14 +139,17 @@ def scene(job: GenerationJob) -> list[Motion]:
         check_crop(job.condition, said, job.crop.size if job.crop is not None else None)
     xy, yaw = np.asarray(plan.pelvis[0, :2], np.float64), float(plan.yaw[0])
     cond = scene_tokens(gen, job.condition, start_frame(xy, yaw), job.samples)
+    cond.guide_keep = GUIDE[guide]
     opts = sampling_options(job.options)
     rounds = int(job.options.get("redraw_rounds", 1))
-    meta: dict[str, Any] = {"generator": "scene", "follow": follow,
+    meta: dict[str, Any] = {"generator": "scene", "follow": follow, "guide": guide,
                             "scene_source": job.condition.source}
     if said.action == "free":
         cond.scene_mask = cond.scene.new_zeros(cond.scene.shape[:2], dtype=bool)
-        meta.update(follow="none", fallback="text only: the scene model knows walk to, sit "
-                    "on, stand up from and lie on; this instruction is none of them")
+        cond.guide_keep = ()
+        meta.update(follow="none", guide="all",
+                    fallback="text only: the scene model knows walk to, sit on, stand up from "
+                    "and lie on; this instruction is none of them")
         lengths = None
     elif follow == "plan":
         from msq.tasks.control import control_batch

@@ -17,7 +17,10 @@ distance between two footprint rectangles, 0 when they touch or overlap):
   by at least `superlative_margin`.
 The anchor of a relation is a noun: "the chair next to the desk" holds for a chair next to any
 desk, so a reference is a predicate on the scene, and `resolve` lists the objects it picks out.
-A generated reference is kept only when `resolve` returns exactly its target.
+A generated reference is kept only when `resolve` returns exactly its target, and still does
+with every threshold moved by `stable_margin` metres (`stable_deg` degrees) either way: a
+reader that measures the same room slightly differently (a mesh box against the layout's, float
+rounding at a threshold) reads the same target back.
 """
 
 from __future__ import annotations
@@ -55,6 +58,16 @@ class RelationConfig:
     corner_gap: float = 0.5
     door_range: float = 1.2
     superlative_margin: float = 0.3
+    stable_margin: float = 0.03
+    stable_deg: float = 3.0
+
+    def shifted(self, sign: float) -> RelationConfig:
+        """Every threshold moved by the stable margins, outward (`sign` +1: more objects
+        qualify, superlatives tie more easily) or inward (-1)."""
+        m, d = sign * self.stable_margin, sign * self.stable_deg
+        return RelationConfig(self.next_gap + m, self.near_gap + m, self.facing_deg + d,
+                              self.facing_range + m, self.corner_gap + m, self.door_range + m,
+                              max(0.0, self.superlative_margin + m), 0.0, 0.0)
 
 
 @dataclass(frozen=True)
@@ -244,12 +257,14 @@ def references(scene: Scene, target_id: int, cfg: RelationConfig | None = None) 
     nouns = sorted({o.noun for o in objects} - {target.noun})
     door = ["door"] if door_centre(scene) is not None else []
     out = []
+    looser, tighter = cfg.shifted(+1.0), cfg.shifted(-1.0)
     for relation in RELATIONS:
         anchors = (nouns + door if relation in SUPERLATIVES else nouns) \
             if relation in NEEDS_ANCHOR else ["door" if relation == "near the door" else None]
         for anchor in anchors:
             ref = Reference(target_id, target.noun, relation, anchor)
-            if resolve(scene, ref, cfg, objects, cache) == [target_id]:
+            if all(resolve(scene, ref, c, objects, cache) == [target_id]
+                   for c in (cfg, looser, tighter)):
                 out.append(ref)
     return out
 

@@ -11,7 +11,10 @@ instruction: sit on the sofa   # what the person should do (hsi generate's text=
 loader: auto             # scene_loader plugin
 start: [2.2, -1.4]       # start position (m) on the floor
 seed: 0                  # seed of every stage
-generator: control       # generator plugin of the scene stage
+generator: control       # generator plugin of the scene stage: control | scene (stage 2)
+scene_checkpoint: checkpoints/msq-hsi   # generator=scene's bundle
+follow: none             # generator=scene: none | plan (the planned pelvis path fixed)
+guide: scene             # generator=scene: what cfg amplifies: all | scene | text
 hooks: []                # sampler_hook plugins of the scene stage, e.g. [rerank]
 affordance: model        # stage 1's map of the request: model | oracle | none (drawn to affordance.png)
 affordance_checkpoint: checkpoints/affordance   # the stage-1 model

@@ -244,3 +244,28 @@ def test_redraw_seat_draws_only_what_the_hook_names() -> None:
     assert all(torch.equal(a, b) for a, b in zip(quiet, plain, strict=True))
     with pytest.raises(ValueError, match="redraw hook returned 1 masks for 3 scales"):
         sample(model, text(2), lengths, **base, redraw=lambda ids, r: [ids[0] >= 0])
+
+
+def test_guidance_on_one_condition() -> None:
+    """`Condition.guide_keep`: the reference pass keeps those types, so guidance amplifies the
+    rest. Keeping every type makes the reference the conditional pass itself (guidance of any
+    scale is then no guidance); keeping the text alone guides on the scene, which differs from
+    guiding on both."""
+    torch.manual_seed(0)
+    model = MaskedTransformer(TransformerConfig(codebook_sizes=SIZES, width=32, depth=2, heads=4,
+                                                dropout=0.0, text_dim=6, scene_dim=5))
+    for p in model.parameters():   # a random model with large weights: every token matters
+        p.data += 0.3 * torch.randn_like(p)
+    g = torch.Generator().manual_seed(3)
+    cond = Condition(text=torch.randn(2, 6, generator=g), scene=torch.randn(2, 4, 5, generator=g))
+    plain = sample(model, cond, [3, 5, 6], steps=3, temperature=1.0, cfg_scale=1.0, seed=4)
+    everything = Condition(text=cond.text, scene=cond.scene, guide_keep=("text", "scene"))
+    same = sample(model, everything, [3, 5, 6], steps=3, temperature=1.0, cfg_scale=6.0, seed=4)
+    assert all(torch.equal(a, b) for a, b in zip(plain, same, strict=True))
+    both = sample(model, cond, [3, 5, 6], steps=3, temperature=1.0, cfg_scale=6.0, seed=4)
+    scene_only = Condition(text=cond.text, scene=cond.scene, guide_keep=("text",))
+    on_scene = sample(model, scene_only, [3, 5, 6], steps=3, temperature=1.0, cfg_scale=6.0,
+                      seed=4)
+    assert any(not torch.equal(a, b) for a, b in zip(both, on_scene, strict=True))
+    with pytest.raises(ValueError, match=r"guide_keep=\['words'\]"):
+        sample(model, Condition(text=cond.text, guide_keep=("words",)), [3, 5, 6], cfg_scale=2.0)

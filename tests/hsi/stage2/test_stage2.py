@@ -227,3 +227,16 @@ def test_hsi_evaluate_scores_generator_scene(bundle, synth, tmp_path):
     assert ok and tab["rows"]["scene"]["all"]["cases"] == 4
     assert np.mean([r["goal_distance"] for r in ok]) == pytest.approx(
         tab["rows"]["scene"]["all"]["goal_distance"], abs=1e-3)
+
+
+def test_guidance_on_the_scene_alone(bundle):
+    from hsi.pipeline import PipelineError
+
+    cfg, folder = bundle
+    both = _request(folder, num=1, guide="all")
+    scene = _request(folder, num=1)                      # the scene generator's default
+    assert scene.motions[0].meta["guide"] == "scene" and both.motions[0].meta["guide"] == "all"
+    # the reference pass keeps the text: another guided distribution, other tokens
+    assert scene.motions[0].meta["ids"] != both.motions[0].meta["ids"]
+    with pytest.raises(PipelineError, match="guide='both'"):
+        _request(folder, guide="both")

@@ -190,3 +190,22 @@ def test_walk_pace_ignores_pauses():
     assert v.mean() < 0.6 < v[v > 0.25].mean()  # the old whole-segment mean read "slowly"
     text = describe_motion(Motion(paused, m.fps), [Segment("walk", 0, len(paused))])
     assert "walks" in text and "slowly" not in text, text
+
+
+def test_a_reference_at_a_threshold_is_not_written():
+    """The synthetic set had "the armchair by the coffee table" with both armchairs 0.35 m from
+    it, exactly `next_gap`: the engine read one side of the threshold, the loaded scene's boxes
+    the other, and the grounder found no armchair next to the table. A relation is now written
+    only when it holds, alone, with every threshold moved 3 cm either way."""
+    scene = _room(("desk", -1.5, -2.05, 0.0), ("chair", -1.5, -1.35, 180.0),
+                  ("bookshelf", 2.0, 2.3, 180.0), ("chair", 2.0, 1.6, 0.0))
+    desk_chair = _id(scene, "chair", 0)
+    objs = {o.id: o for o in scene_objects(scene)}
+    g = gap(objs[desk_chair], objs[_id(scene, "desk")])
+    edge = RelationConfig(next_gap=g)             # the chair sits exactly at the threshold
+    assert resolve(scene, Reference(-1, "chair", "next to", "desk"), edge) == [desk_chair]
+    assert ("next to", "desk") not in {(r.relation, r.anchor) for r in
+                                       references(scene, desk_chair, edge)}
+    clear = RelationConfig(next_gap=g + 0.1)
+    assert ("next to", "desk") in {(r.relation, r.anchor) for r in
+                                   references(scene, desk_chair, clear)}
