@@ -71,7 +71,7 @@ class PipelineConfig:
     checkpoint: str | None = None     # the generator bundle; None = the generator's own
     follow: str = "none"              # generator=scene: "plan" fixes the planned pelvis path
     guide: str | None = None          # generator=scene: what cfg amplifies: all | scene | text
-    #                                   (None = the generator's own: scene)
+    #                                   (None = the generator's own: all)
     steps: int = 5
     cfg: float = 4.0
     temperature: float = 1.0

@@ -40,7 +40,8 @@ class DemoConfig:
     generator: str = "control"
     scene_checkpoint: str = "checkpoints/msq-hsi"   # generator=scene's bundle (stage 2)
     follow: str = "none"
-    guide: str = "scene"
+    guide: str = "all"
+    also: list[str] = field(default_factory=lambda: ["scene"])  # generators run beside it
     hooks: list[str] = field(default_factory=list)
     affordance: str = "model"
     affordance_checkpoint: str = "checkpoints/affordance"
@@ -106,7 +107,29 @@ def run_scene_demo(cfg: DemoConfig, out: Path) -> tuple[dict, Any]:
         "affordance": stage1,
         "files": sorted(names),
     }
+    summary["also"] = {name: _also(cfg, name, result, out) for name in cfg.also
+                       if name != cfg.generator}
+    summary["files"] = sorted(summary["files"] + [f for a in summary["also"].values()
+                                                  for f in a.get("files", [])])
     return summary, result
+
+
+def _also(cfg: DemoConfig, generator: str, first: Any, out: Path) -> dict:
+    """The same request through another generator (stage 2 beside `control`), scored and
+    exported as `scene_motion_<generator>.*`; a missing bundle is a one-line skip."""
+    from hsi.export import export
+    from hsi.generators import GeneratorError
+    from hsi.pipeline import run
+
+    try:
+        result = run(_pipeline_config(cfg, generator), scene=first.scene)
+    except (GeneratorError, FileNotFoundError) as err:
+        return {"skipped": str(err)}
+    motion, figures = result.motions[0], result.scores[0]
+    files = export(motion, result.scene, out, scores=figures, name=f"scene_motion_{generator}")
+    return {"frames": motion.num_frames, "scores": {k: float(v) for k, v in figures.items()},
+            "generate_s": round(result.timings.get("generate", 0.0), 3),
+            "files": sorted(p.name for p in files.values())}
 
 
 def _affordance_picture(result: Any, path: Path) -> dict | None:
@@ -185,14 +208,15 @@ def run_demo(cfg: DemoConfig) -> dict:
     return summary
 
 
-def _pipeline_config(cfg: DemoConfig) -> Any:
+def _pipeline_config(cfg: DemoConfig, generator: str | None = None) -> Any:
     from hsi.pipeline import PipelineConfig
 
+    generator = generator or cfg.generator
     return PipelineConfig(scene=cfg.room, text=cfg.instruction, loader=cfg.loader,
-                          start=list(cfg.start), seed=cfg.seed, generator=cfg.generator,
+                          start=list(cfg.start), seed=cfg.seed, generator=generator,
                           hooks=list(cfg.hooks), affordance=cfg.affordance,
                           affordance_checkpoint=cfg.affordance_checkpoint,
-                          checkpoint=(cfg.scene_checkpoint if cfg.generator == "scene" else
+                          checkpoint=(cfg.scene_checkpoint if generator == "scene" else
                                       cfg.tasks_checkpoint or "checkpoints/msq-t2m"),
                           follow=cfg.follow, guide=cfg.guide)
 
@@ -225,7 +249,7 @@ def check_demo(cfg: DemoConfig) -> None:
             raise GeneratorError(str(err).replace("checkpoint=", "scene_checkpoint=", 1)) \
                 from None
     check_source(cfg.affordance, cfg.affordance_checkpoint, None)
-    for kind, names in (("generator", [cfg.generator]), ("sampler_hook", cfg.hooks),
+    for kind, names in (("generator", [cfg.generator, *cfg.also]), ("sampler_hook", cfg.hooks),
                         ("scene_loader", [cfg.loader])):
         for name in names:
             get(kind, name)
@@ -315,6 +339,9 @@ def _markdown(summary: dict) -> str:
                  f"{p['fps']:g} fps: " + ", ".join(f"{n} {a}-{b}" for n, a, b in p["phases"])),
         ("generated motion", f"{sc['generator']}: {sc['frames']} frames @ {sc['fps']:g} fps"),
         ("scores (generated)", _scores(sc["scores"])),
+        *((f"scores ({name})", f"skipped: {a['skipped']}" if "skipped" in a else
+           _scores(a["scores"]) + f" ({a['frames']} frames; scene_motion_{name}.*)")
+          for name, a in sc.get("also", {}).items()),
         ("stage 1 (affordance)", "none" if not sc.get("affordance") else
          f"{sc['affordance']['source']}: the highest pelvis value at "
          f"{sc['affordance']['pelvis_argmax']}, "

@@ -12,8 +12,8 @@ top_k, precision, root, redraw_rounds as `control`, and
     follow  "none" (default): the motion goes where the tokens take it, for the plan's length
             "plan": the planned pelvis path as fixed scale-1 tokens (`msq.tasks.control`) with
             the scene tokens beside the text; `root` as in `control`
-    guide   what classifier-free guidance (`cfg`) amplifies: "scene" (default: against the
-            text alone), "all" (both conditions against none), "text" (against the scene
+    guide   what classifier-free guidance (`cfg`) amplifies: "all" (default: both conditions
+            against none), "scene" (against the text alone), "text" (against the scene
             alone); stage 2
             drops each condition separately in training, so each reference pass is one it knows
 A "free" instruction (an action the scene model was not trained for) is generated from the
@@ -40,7 +40,7 @@ if TYPE_CHECKING:
 DEFAULT_CHECKPOINT = "checkpoints/msq-hsi"
 FOLLOW = ("none", "plan")
 GUIDE = {"all": (), "scene": ("text", "word"), "text": ("scene",)}   # the reference keeps
-DEFAULT_GUIDE = "scene"
+DEFAULT_GUIDE = "all"
 TASK = "hsi"
 
 

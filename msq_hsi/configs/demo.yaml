@@ -14,7 +14,8 @@ seed: 0                  # seed of every stage
 generator: control       # generator plugin of the scene stage: control | scene (stage 2)
 scene_checkpoint: checkpoints/msq-hsi   # generator=scene's bundle
 follow: none             # generator=scene: none | plan (the planned pelvis path fixed)
-guide: scene             # generator=scene: what cfg amplifies: all | scene | text
+guide: all               # generator=scene: what cfg amplifies: all | scene | text
+also: [scene]            # generators run on the same request beside it, scored and exported (scene_motion_<name>.*)
 hooks: []                # sampler_hook plugins of the scene stage, e.g. [rerank]
 affordance: model        # stage 1's map of the request: model | oracle | none (drawn to affordance.png)
 affordance_checkpoint: checkpoints/affordance   # the stage-1 model

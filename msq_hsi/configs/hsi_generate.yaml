@@ -19,7 +19,7 @@ crop_points: 8192         # points in the crop
 fps: 30.0                 # output frame rate (HSI data rate)
 checkpoint: null          # generator bundle; null = the generator's own (control: checkpoints/msq-t2m, scene: checkpoints/msq-hsi)
 follow: none              # scene: none (the tokens choose the path) | plan (the planned pelvis path as fixed scale-1 tokens)
-guide: null               # scene: what cfg amplifies: scene (null: against the text alone) | all (text + scene) | text (against the scene alone)
+guide: null               # scene: what cfg amplifies: all (null: text + scene against none) | scene (against the text alone) | text (against the scene alone)
 steps: 5                  # K sampling iterations
 cfg: 4.0                  # classifier-free guidance scale (1 = none)
 temperature: 1.0          # sampling temperature (>= 0; 0 = greedy)

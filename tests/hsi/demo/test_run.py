@@ -38,6 +38,20 @@ def test_scene_stage_is_the_pipeline(demo):
         assert (out / name).stat().st_size > 0
 
 
+def test_stage_two_runs_beside_it(demo):
+    """`also: [scene]`: the same request through stage 2 (checkpoints/msq-hsi), scored and
+    exported next to the main motion, and said in summary.md."""
+    out, summary = demo
+    a = summary["scene"]["also"]["scene"]
+    motion = Motion.load(out / "scene_motion_scene.npz")
+    assert motion.num_frames == a["frames"] and motion.meta["generator"] == "scene"
+    np.testing.assert_allclose(motion.joints[0, 0, :2], [2.2, -1.4], atol=0.05)   # its start
+    scores = json.loads((out / "scene_motion_scene.scores.json").read_text())
+    assert scores["goal_distance"] == pytest.approx(a["scores"]["goal_distance"])
+    assert "scene_motion_scene.glb" in summary["scene"]["files"]
+    assert "| scores (scene) | goal distance" in (out / "summary.md").read_text()
+
+
 def test_data_engine_reference(demo):
     out, summary = demo
     e = summary["engine"]

@@ -233,8 +233,8 @@ def test_guidance_on_the_scene_alone(bundle):
     from hsi.pipeline import PipelineError
 
     cfg, folder = bundle
-    both = _request(folder, num=1, guide="all")
-    scene = _request(folder, num=1)                      # the scene generator's default
+    both = _request(folder, num=1)                       # the scene generator's default
+    scene = _request(folder, num=1, guide="scene")
     assert scene.motions[0].meta["guide"] == "scene" and both.motions[0].meta["guide"] == "all"
     # the reference pass keeps the text: another guided distribution, other tokens
     assert scene.motions[0].meta["ids"] != both.motions[0].meta["ids"]
