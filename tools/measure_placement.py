@@ -27,7 +27,8 @@ from benchlib import print_table  # noqa: E402
 def errors(tok, joints: np.ndarray) -> tuple[np.ndarray, float]:
     """(per-frame horizontal pelvis error (T,), root-aligned MPJPE) of one motion `(T, 22, 3)`
     at the tokenizer's rate, in the scene frame."""
-    from hsi.stage2.frames import apply, motion_frame
+    from hsi.stage2.frames import motion_frame
+    from scenes.crop import apply_transform
 
     rep = tok.representation
     j = np.asarray(joints, np.float64)
@@ -36,11 +37,11 @@ def errors(tok, joints: np.ndarray) -> tuple[np.ndarray, float]:
     else:  # absolute positions: only the start position is taken out
         frame = np.eye(4)
         frame[:2, 3] = -j[0, 0, :2]
-    start = apply(frame, j)
+    start = apply_transform(frame, j)
     with torch.no_grad():
         out = tok.decode(tok.encode(torch.from_numpy(rep.encode(start))[None]))
     dec = rep.decode(out[0].numpy())
-    back = apply(np.linalg.inv(frame), dec)
+    back = apply_transform(np.linalg.inv(frame), dec)
     t = min(len(back), len(j))
     pelvis = np.linalg.norm(back[:t, 0, :2] - j[:t, 0, :2], axis=-1)
     aligned = (back[:t] - back[:t, :1]) - (j[:t] - j[:t, :1])

@@ -233,21 +233,9 @@ def check_demo(cfg: DemoConfig) -> None:
 
     _pipeline_config(cfg)
     if cfg.generator == "control" and cfg.tasks_checkpoint:
-        from hsi.generators import GeneratorError, bundle_folder
-
-        try:  # named by the demo's own key (the generator's message says checkpoint=)
-            bundle_folder({"checkpoint": cfg.tasks_checkpoint})
-        except GeneratorError as err:
-            raise GeneratorError(str(err).replace("checkpoint=", "tasks_checkpoint=", 1)) \
-                from None
+        _check_bundle(cfg.tasks_checkpoint, "tasks_checkpoint")
     if cfg.generator == "scene":
-        from hsi.generators import GeneratorError, bundle_folder
-
-        try:
-            bundle_folder({"checkpoint": cfg.scene_checkpoint})
-        except GeneratorError as err:
-            raise GeneratorError(str(err).replace("checkpoint=", "scene_checkpoint=", 1)) \
-                from None
+        _check_bundle(cfg.scene_checkpoint, "scene_checkpoint")
     check_source(cfg.affordance, cfg.affordance_checkpoint, None)
     for kind, names in (("generator", [cfg.generator, *cfg.also]), ("sampler_hook", cfg.hooks),
                         ("scene_loader", [cfg.loader])):
@@ -262,6 +250,17 @@ def check_demo(cfg: DemoConfig) -> None:
     if cfg.fps is not None and not cfg.fps > 0:
         raise ValueError(f"fps={cfg.fps}: expected the take's positive frame rate (or null)")
     check_folder(cfg.out)
+
+
+def _check_bundle(path: str, key: str) -> None:
+    """The generator bundle at `path`, named in an error by the demo's own `key` (the
+    generator's message says checkpoint=)."""
+    from hsi.generators import GeneratorError, bundle_folder
+
+    try:
+        bundle_folder({"checkpoint": path})
+    except GeneratorError as err:
+        raise GeneratorError(str(err).replace("checkpoint=", f"{key}=", 1)) from None
 
 
 def run_motion_tasks(cfg: DemoConfig, out: Path) -> dict:

@@ -102,7 +102,8 @@ def _motions(dataset: str, fmt: str, splits: tuple[str, ...], **readers: Any) ->
 def _build(files: list[Path], motions: dict[str, Any], tokenizer: MSQTokenizer,
            predictor: Any, batch: int = 16) -> tuple[dict[str, np.ndarray], list, list[str]]:
     from affordance.data import load_crop
-    from hsi.stage2.frames import apply, motion_frame
+    from hsi.stage2.frames import motion_frame
+    from scenes.crop import apply_transform
 
     rep = tokenizer.representation
     rows: dict[str, list[np.ndarray]] = {"xyz": [], "rgb": [], "gt": [], "pred": [],
@@ -132,7 +133,7 @@ def _build(files: list[Path], motions: dict[str, Any], tokenizer: MSQTokenizer,
         feats.append(rep.encode(j).astype(np.float32))
         caps.append(list(crop.texts))
         names.append(path.stem)
-        rows["xyz"].append(apply(frame, crop.xyz).astype(np.float16))
+        rows["xyz"].append(apply_transform(frame, crop.xyz).astype(np.float16))
         rows["rgb"].append(np.round(crop.rgb * 255).astype(np.uint8))
         rows["gt"].append(crop.map.astype(np.float16))
         for k in GEO_KEYS:

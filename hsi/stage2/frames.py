@@ -17,6 +17,7 @@ from __future__ import annotations
 import numpy as np
 
 from msq.representation.h3d263 import leg_scale, uniform_skeleton
+from scenes.crop import apply_transform
 
 
 class FrameFitError(ValueError):
@@ -32,12 +33,6 @@ def start_frame(xy: np.ndarray, yaw: float, scale: float = 1.0, lift: float = 0.
     m[:3, :3] = scale * np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
     m[:3, 3] = -m[:3, :3] @ np.array([xy[0], xy[1], 0.0]) + np.array([0.0, 0.0, lift])
     return m
-
-
-def apply(matrix: np.ndarray, x: np.ndarray) -> np.ndarray:
-    """Points `(..., 3)` mapped by a homogeneous `(4, 4)` matrix."""
-    x = np.asarray(x, np.float64)
-    return (x @ matrix[:3, :3].T + matrix[:3, 3]).astype(np.float32)
 
 
 def fit_yaw(a: np.ndarray, b: np.ndarray) -> float:
@@ -61,7 +56,7 @@ def motion_frame(joints: np.ndarray, canonical: np.ndarray, tol: float = 5e-3) -
     rot = fit_yaw(body[:, :2] - body[0, :2], can[0, :, :2] - can[0, 0, :2])
     m = start_frame(j[0, 0, :2], -rot, s)
     m[2, 3] = can[0, 0, 2] - s * j[0, 0, 2]
-    got = apply(m, j[:len(can), 0])
+    got = apply_transform(m, j[:len(can), 0])
     err = float(np.abs(got - can[:, 0]).max())
     if err > tol:
         raise FrameFitError(f"the canonical pelvis path is {err:.4f} m from the scaled and turned "

@@ -23,6 +23,7 @@ estimator predicts, and flagged in each motion's meta (`fallback`).
 
 from __future__ import annotations
 
+from functools import lru_cache
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
@@ -46,11 +47,16 @@ TASK = "hsi"
 
 def scene_bundle(options: dict[str, Any]) -> Generator:
     """The stage-2 bundle of `options["checkpoint"]`, refused when it is not one (no scene
-    encoder, another task, another tokenizer frame rate than it was trained at)."""
+    encoder, another task, a tokenizer other than the one it was trained on). Loaded and
+    checked once per process and folder: the check hashes the tokenizer's weights."""
+    return _checked(str(bundle_folder(options, DEFAULT_CHECKPOINT)))
+
+
+@lru_cache(maxsize=4)
+def _checked(folder: str) -> Generator:
     import affordance.tokens  # noqa: F401  (registers the scene encoder's module kind)
 
-    gen = load_bundle(options, DEFAULT_CHECKPOINT)
-    folder = bundle_folder(options, DEFAULT_CHECKPOINT)
+    gen = load_bundle({"checkpoint": folder})
     if gen.meta.get("task") != TASK or "scene" not in gen.extras:
         raise GeneratorError(f"checkpoint={folder}: a {gen.meta.get('task', '?')!r} bundle "
                              f"without a scene encoder; generator=scene needs a stage-2 bundle "
@@ -97,14 +103,14 @@ def scene_tokens(gen: Generator, cond: SceneMap, frame: np.ndarray, num: int) ->
     import torch
 
     from affordance.geometry import Geometry
-    from hsi.stage2.frames import apply
     from msq.transformer import Condition
+    from scenes.crop import apply_transform
 
     xyz = np.asarray(cond.points.xyz, np.float32)
     to_start = frame @ np.linalg.inv(cond.matrix)
     geo = Geometry.of(xyz)  # index sets: unchanged by the rigid move to the start frame
     with torch.inference_mode():
-        tokens = gen.extras["scene"](torch.from_numpy(apply(to_start, xyz))[None],
+        tokens = gen.extras["scene"](torch.from_numpy(apply_transform(to_start, xyz))[None],
                                      torch.from_numpy(np.asarray(cond.points.rgb, np.float32))
                                      [None],
                                      torch.from_numpy(np.asarray(cond.map, np.float32))[None],

@@ -8,10 +8,11 @@ import numpy as np
 import pytest
 
 from hsi.generators import place_at
-from hsi.stage2.frames import FrameFitError, apply, motion_frame, start_frame
+from hsi.stage2.frames import FrameFitError, motion_frame, start_frame
 from msq.io import read_motion
 from msq.representation import get_representation
 from msq.representation.h3d263 import leg_scale
+from scenes.crop import apply_transform as apply
 
 REP = get_representation("h3d263")
 
