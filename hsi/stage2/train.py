@@ -87,9 +87,9 @@ class SceneNet(nn.Module):
     def condition(self, b: SceneBatch, keep_text: torch.Tensor | None = None,
                   keep_scene: torch.Tensor | None = None):
         tokens = self.scene(b.xyz, b.rgb, b.amap, b.geo)
-        mask = torch.ones(tokens.shape[:2], dtype=torch.bool)
+        mask = torch.ones(tokens.shape[:2], dtype=torch.bool, device=tokens.device)
         if keep_scene is not None:
-            mask = mask & keep_scene[:, None]
+            mask = mask & keep_scene[:, None].to(mask.device)
         return replace(b.tokens.cond, scene=tokens, scene_mask=mask, text_mask=keep_text)
 
     def forward(self, b: SceneBatch, gen: torch.Generator, cfg: TrainConfig

@@ -36,7 +36,7 @@ def test_the_fitted_frame_maps_a_take_onto_its_canonical_form(cmu_dir, name):
         m = motion_frame(moved, can)
         # every joint, not only the pelvis the fit used: the retarget keeps bone directions,
         # so joints sit within a few centimetres of the mapped take (bone lengths differ)
-        assert np.abs(apply(m, moved[:len(can), 0]) - can[:, 0]).max() < 0.01
+        assert np.abs(apply(m, moved[:len(can), 0]) - can[:, 0]).max() < 1e-5   # exact fit
         body = np.linalg.norm(apply(m, moved[:len(can)]) - can, axis=-1).mean()
         assert body < 0.08
         assert np.linalg.det(m[:3, :3]) ** (1 / 3) == pytest.approx(leg_scale(moved), rel=1e-6)
