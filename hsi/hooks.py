@@ -20,6 +20,13 @@ default 10; `margin_s` s around flagged frames, default 0.25; `rounds`, default 
 first draw, the frames where more than `max_inside` scene points lie inside the body proxy are
 redrawn through the sampler's redraw seat (every scale but the fixed pelvis tokens, with the
 rest of the motion held). The report gives the colliding frames before and after each round.
+
+footclean (options: any field of `msq.foot_cleanup.FootCleanupConfig`, defaults from
+configs/cleanup/feet.yaml): after drawing, before scoring, each motion's planted feet are pinned
+by leg IK (`msq.foot_cleanup`), with the height of the scene surface under each foot (the
+scorer's `support_heights`: a floor, a seat, a step) as the support. The report gives each
+motion's skating ratio before and after, its mean joint change and its pins; `lock_root` is
+refused (it would move the planned path).
 """
 
 from __future__ import annotations
@@ -148,5 +155,56 @@ class Resample:
         return dict(self._report)
 
 
+class FootClean:
+    """The footclean hook (module docstring)."""
+
+    name = "footclean"
+
+    def __init__(self, **options: Any) -> None:
+        from msq.foot_cleanup import cleanup_config
+
+        if options.get("lock_root"):
+            raise HookError("footclean lock_root=true would move the whole body off the planned "
+                            "path; the scene pipeline keeps the root")
+        try:
+            self.config = cleanup_config([f"{k}={v}" for k, v in options.items()])
+        except ValueError as err:
+            raise HookError(f"footclean options {options}: {err}") from None
+        self._report: dict[str, Any] = {"motions": []}
+
+    def samples(self, num: int) -> int:
+        return int(num)
+
+    def frame_hook(self, job: GenerationJob) -> None:
+        return None
+
+    def finish(self, motions: Sequence[Motion], job: GenerationJob) -> list[Motion]:
+        from hsi.scoring.scorer import ScoreConfig, support_heights
+        from msq.foot_cleanup import clean_motion
+        from msq.skeleton import FEET
+
+        query = getattr(job.scene, "light_query", None) or getattr(job.scene, "query", None)
+        out = []
+        for m in motions:
+            support = support_heights(m.joints[:, list(FEET)], query,
+                                      ScoreConfig().support_search)
+            cleaned = clean_motion(m, support, self.config)
+            r = cleaned.meta["foot_cleanup"]
+            self._report["motions"].append({
+                "skating_ratio": [round(r["skating_before"]["ratio"], 4),
+                                  round(r["skating_after"]["ratio"], 4)],
+                "mean_change_mm": round(r["mean_change_mm"], 2), "pins": sum(r["contacts"]),
+                "note": r["note"]})
+            out.append(cleaned)
+        return out
+
+    def select(self, candidates: Sequence[Candidate], job: GenerationJob) -> list[int]:
+        return list(range(len(candidates)))
+
+    def report(self) -> dict[str, Any]:
+        return dict(self._report)
+
+
 register("sampler_hook", "rerank", Rerank)
+register("sampler_hook", "footclean", FootClean)
 register("sampler_hook", "resample", Resample)

@@ -6,6 +6,7 @@
     crop    = make_crop(scene, plan, cfg)             # afford-motion's 4 m square, 8192 points
     cond    = scene_condition(crop, said, cfg)        # stage 1: the affordance map (or none)
     drawn   = generate(scene, said, plan, crop, cond, cfg, hooks)   # generator plugin + hooks
+    drawn   = finish(drawn, hooks, job)               # post-processing hooks (footclean)
     scored  = score(drawn, ...)                       # scorer plugin, in the scene frame
     chosen  = select(scored, hooks)                   # rerank and friends
     -> Result (motions at cfg.fps in the scene frame, scores, every stage's decision and time)
@@ -259,6 +260,19 @@ def generate(scene: Scene, said: Grounding, plan: Plan, crop: SceneCrop, conditi
     return job, drawn
 
 
+def finish(motions: list[Motion], hooks: Sequence[Any], job: GenerationJob) -> list[Motion]:
+    """The drawn motions (scene frame, cfg.fps) after each hook's optional `finish` step, in
+    order (footclean: foot contact cleanup against the scene's surfaces)."""
+    for hook in hooks:
+        step = getattr(hook, "finish", None)
+        if step is not None:
+            motions = list(step(motions, job))
+            if len(motions) != job.samples:
+                raise PipelineError(f"hook {hook.name!r} returned {len(motions)} motions from "
+                                    f"finish, expected {job.samples}")
+    return motions
+
+
 def score(motions: Sequence[Motion], scene: Scene, said: Grounding, points: Any,
           target_mask: np.ndarray | None, cfg: PipelineConfig) -> list[Candidate]:
     """Every drawn motion scored in the scene frame by the scorer plugin."""
@@ -316,7 +330,7 @@ def run(cfg: PipelineConfig, scene: Scene | None = None) -> Result:
         job, drawn = generate(scene, said, plan, crop, condition, cfg, hooks, points,
                               target_mask)
     with timer("score"):
-        drawn = [to_output(m, cfg, scene, said) for m in drawn]
+        drawn = finish([to_output(m, cfg, scene, said) for m in drawn], hooks, job)
         candidates = score(drawn, scene, said, points, target_mask, cfg)
     with timer("hooks"):
         chosen = select(candidates, hooks, job)

@@ -180,7 +180,9 @@ class SamplerHook(Protocol):
       sampler's redraw seat (resample: flag frames that collide);
     - `select(candidates, job)`: the indices of the `job.num` candidates to keep (identity for
       hooks that do not choose);
-    - `report()`: what the hook decided, for the summary (JSON-friendly)."""
+    - `report()`: what the hook decided, for the summary (JSON-friendly);
+    - optionally `finish(motions, job)`: the drawn motions (scene frame) changed before they
+      are scored, one out per one in (footclean: the foot contact cleanup)."""
 
     name: str
 

@@ -126,6 +126,13 @@ COMMANDS = {
                               lambda o: __import__("msq.eval.tasks", fromlist=["main"]).main(o),
                               lambda: _schema("msq.eval.tasks_config", "TasksEvalConfig",
                                               "eval/tasks")),
+    "evaluate-prompts": Command("the everyday prompt suite with physical checks: "
+                                "[checkpoint=DIR samples=3 suite=YAML out=STEM] "
+                                "(configs/eval/prompts.yaml)",
+                                lambda o: __import__("msq.eval.prompts",
+                                                     fromlist=["main"]).main(o),
+                                lambda: _schema("msq.eval.prompts", "PromptsEvalConfig",
+                                                "eval/prompts")),
     "train-evaluator": Command("train the text-motion evaluator: data=DIR heldout=DIR out=DIR "
                                "(configs/eval/evaluator.yaml)",
                                lambda o: __import__("msq.eval.train_evaluator",

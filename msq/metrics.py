@@ -30,6 +30,14 @@ def heading_frame(joints: np.ndarray) -> np.ndarray:
     return np.stack([c * x - s * y, s * x + c * y, j[..., 2]], axis=-1)
 
 
+def facing(joints: np.ndarray) -> np.ndarray:
+    """Heading `(...,)` (rad about +z, 0 facing +y, counter-clockwise: the scene convention) of
+    joints `(..., 22, 3)` z-up: the floor direction perpendicular to the hip axis (right ->
+    left hip), on the side the body faces."""
+    hip = joints[..., _HIPS[1], :2] - joints[..., _HIPS[0], :2]
+    return np.arctan2(-hip[..., 1], -hip[..., 0])
+
+
 def length_mask(lengths: Sequence[int] | np.ndarray, frames: int) -> np.ndarray:
     """`(N,)` real frame counts -> `(N, frames)` bool, True on real frames."""
     return np.arange(frames)[None, :] < np.asarray(lengths).reshape(-1)[:, None]

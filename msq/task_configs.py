@@ -25,6 +25,7 @@ class SamplingConfig:
     top_k: int | None = None                 # sample among the k most likely codes; None = all
     seed: int = 0                            # seed of the sampler (the same seed, the same ids)
     precision: str = "fp32"                  # fp32 | bf16 (autocast; faster, not bit-exact)
+    cleanup: bool = False                    # foot contact cleanup (msq.foot_cleanup)
 
     def sampling(self) -> dict:
         """The keyword arguments every task function takes for its sampler."""
@@ -63,6 +64,8 @@ class EditConfig(SamplingConfig):
     text: str = "???"           # the edit, e.g. "raise the left arm higher"
     fps: float | None = None    # the source's frame rate when its file stores none
     steps: int = 1              # the paper predicts the edit in a single iteration
+    remask: float = 1.0         # fraction of the source's tokens redrawn (1 = all)
+    residual: bool = False      # output = source + decode(edit) - decode(source tokens)
     cfg: float = 1.0            # classifier-free guidance scale (1 = none)
     checkpoint: str = "checkpoints/msq-edit"  # a bundle trained with task=edit
 

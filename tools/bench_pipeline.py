@@ -72,7 +72,8 @@ def cold(runs: int, empty_cache: bool, settings: list[str]) -> None:
           "trimesh) and the bundle and text encoder loads inside 'generate'.\n")
 
 
-def suite(path: Path, rerank: int, limit: int | None, generator: str, follow: str) -> None:
+def suite(path: Path, rerank: int, limit: int | None, generator: str, follow: str,
+          footclean: bool = False) -> None:
     from hsi.hooks import Rerank
     from hsi.pipeline import PipelineConfig, run
     from scenes.demo import demo_scene
@@ -81,13 +82,15 @@ def suite(path: Path, rerank: int, limit: int | None, generator: str, follow: st
              for text, want in items][:limit]
     scenes = {room: demo_scene(room) for room in {c[0] for c in cases}}
     cost = Rerank().cost
-    out: dict[str, list[dict]] = {"none": [], "rerank": []}
+    variants = [("none", []), ("rerank", ["rerank"])] + (
+        [("footclean", ["footclean"])] if footclean else [])
+    out: dict[str, list[dict]] = {name: [] for name, _ in variants}
     t0 = time.perf_counter()
     for i, (room, text, want) in enumerate(cases):
-        for name, hooks in (("none", []), ("rerank", ["rerank"])):
+        for name, hooks in variants:
             cfg = PipelineConfig(scene=room, text=text, seed=i, hooks=hooks, generator=generator,
                                  follow=follow,
-                                 hook_options={"rerank": {"n": rerank}} if hooks else {})
+                                 hook_options={"rerank": {"n": rerank}})
             r = run(cfg, scene=scenes[room])
             if r.grounding.target_id != want:
                 raise SystemExit(f"{room} {text!r} grounded to {r.grounding.target_id}, "
@@ -106,7 +109,7 @@ def suite(path: Path, rerank: int, limit: int | None, generator: str, follow: st
             f"{np.mean([x['seconds'] for x in items]):.2f}"]
 
     rows = []
-    for name in ("none", "rerank"):
+    for name in out:
         items = out[name]
         rows.append(row(f"{name}: all", items))
         for action in ("sit", "lie", "walk", "stand up"):
@@ -133,6 +136,8 @@ def main() -> None:
     ap.add_argument("--threads", type=int, default=2)
     ap.add_argument("--skip-cold", action="store_true")
     ap.add_argument("--skip-suite", action="store_true")
+    ap.add_argument("--footclean", action="store_true",
+                    help="a third suite row with the footclean hook")
     ap.add_argument("--generator", default="control")
     ap.add_argument("--follow", default="none", help="generator=scene: none | plan")
     ap.add_argument("--empty-cache", action="store_true",
@@ -145,7 +150,8 @@ def main() -> None:
         cold(args.cold_runs, args.empty_cache, [f"generator={args.generator}",
                                                 f"follow={args.follow}"])
     if not args.skip_suite:
-        suite(Path(args.suite), args.rerank, args.limit, args.generator, args.follow)
+        suite(Path(args.suite), args.rerank, args.limit, args.generator, args.follow,
+              args.footclean)
 
 
 if __name__ == "__main__":

@@ -124,16 +124,34 @@ def t2m_section(gen, ev, held: HeldOut, cfg: TasksEvalConfig) -> dict[str, Any]:
                            real_lengths=real_lengths, repeats=cfg.repeats, seed=cfg.seed + r,
                            mm_feats=mm_feats.reshape(k, cfg.mm_gens, *mm_feats.shape[1:]),
                            mm_lengths=mm_lengths.reshape(k, cfg.mm_gens))
-        row["mpjpe_mm"] = float(np.mean([mpjpe(rep.decode(f), g)
-                                         for f, g in zip(out, gt, strict=True)]))
+        decoded = [rep.decode(f) for f in out]
+        row["mpjpe_mm"] = float(np.mean([mpjpe(d, g) for d, g in zip(decoded, gt, strict=True)]))
+        row |= cleanup_figures(decoded, gen.tokenizer.fps)
         runs.append(row)
     bar.close()
     length_err = None
     if gen.length is not None:
         pred = predict_lengths(gen, text_condition(gen, held.texts)[1])
         length_err = float(np.mean(np.abs(np.array(pred) - np.array(frames))))
-    return {"rows": {"real": real_row(ev, held, cfg.repeats, cfg.seed), "ours": _over_runs(runs)},
+    real = real_row(ev, held, cfg.repeats, cfg.seed)
+    real.update({k: _cell(v, None) for k, v in cleanup_figures(gt, gen.tokenizer.fps).items()})
+    return {"rows": {"real": real, "ours": _over_runs(runs)},
             "n": len(frames), "runs": cfg.runs, "length_mae_frames": length_err}
+
+
+def cleanup_figures(joints: list[np.ndarray], fps: float) -> dict[str, float]:
+    """Foot skating ratio of motions `(T_i, 22, 3)` measured on the joints as they are
+    (`skating_joints`) and after the foot contact cleanup (`msq.foot_cleanup`,
+    configs/cleanup/feet.yaml), and the mean joint change it cost (mm). Both ratios read the
+    same joints in the same frame; the table's "Foot skating" column reads the motions
+    re-encoded as h3d263, which puts the lowest foot on the floor first, so it differs."""
+    from msq.foot_cleanup import clean_feet, cleanup_config
+
+    cfg = cleanup_config()
+    reports = [clean_feet(j, fps, config=cfg)[1] for j in joints]
+    return {"skating_joints": float(np.mean([r.skating_before["ratio"] for r in reports])),
+            "skating_cleaned": float(np.mean([r.skating_after["ratio"] for r in reports])),
+            "cleanup_change_mm": float(np.mean([r.mean_change_mm for r in reports]))}
 
 
 def _score_outputs(ev, joints: list[np.ndarray], texts: list[str], held: HeldOut,
@@ -142,8 +160,9 @@ def _score_outputs(ev, joints: list[np.ndarray], texts: list[str], held: HeldOut
     rep = _rep(ev.model.config.fps)
     feats, lengths = _pad([rep.encode(j).astype(np.float32) for j in joints])
     real_feats, real_lengths = _pad(held.feats)
-    return ev.score_set(feats, lengths, texts, real_feats=real_feats, real_lengths=real_lengths,
-                        repeats=cfg.repeats, seed=seed)
+    row = ev.score_set(feats, lengths, texts, real_feats=real_feats, real_lengths=real_lengths,
+                       repeats=cfg.repeats, seed=seed)
+    return row | cleanup_figures(joints, ev.model.config.fps)
 
 
 def control_section(gen, ev, held: HeldOut, cfg: TasksEvalConfig) -> dict[str, Any]:
@@ -182,7 +201,7 @@ def inpaint_section(gen, ev, held: HeldOut, cfg: TasksEvalConfig) -> dict[str, A
     for mode in INPAINT_MODES:
         runs = []
         for r in range(cfg.task_runs):
-            joints, texts, errs, skip = [], [], [], 0
+            joints, texts, errs, tokens, seams, skip = [], [], [], [], [], 0
             for i in range(n):
                 src = Motion(held.joints[i], gen.tokenizer.fps, text=held.texts[i])
                 try:
@@ -194,12 +213,17 @@ def inpaint_section(gen, ev, held: HeldOut, cfg: TasksEvalConfig) -> dict[str, A
                     joints.append(motion.joints)
                     texts.append(held.texts[i])
                     errs.append(err)
+                    tokens.append(motion.meta["tokens_kept_error_mm"])
+                    seams.append(motion.meta["seam_step_mm"] or float("nan"))
                 bar.update()
             if len(joints) < 2:
                 raise ValueError(f"inpaint mode={mode}: {len(joints)} of {n} windows could be "
                                  "inpainted; the table needs at least 2")
             row = _score_outputs(ev, joints, texts, held, cfg, cfg.seed + r)
             row["kept_error_mm"] = float(np.mean(errs))
+            row["tokens_kept_error_mm"] = float(np.mean(tokens))
+            row["seam_step_mm"] = float(np.mean(seams)) if mode in ("prefix", "suffix",
+                                                                   "inbetween") else float("nan")
             runs.append(row)
         rows[mode], skipped[mode] = _over_runs(runs), skip
     bar.close()
@@ -237,14 +261,27 @@ def edit_section(gen_edit, ev, cfg: TasksEvalConfig) -> dict[str, Any]:
     for r in range(cfg.task_runs):
         out = []
         for i, (s, t) in enumerate(zip(src, texts, strict=True)):
-            out.append(edit(gen_edit, Motion(s, fps), t,
+            out.append(edit(gen_edit, Motion(s, fps), t, remask=cfg.edit_remask,
+                            residual=cfg.edit_residual,
                             **cfg.sampling((cfg.seed + r) * 100_003 + i, edit=True)).joints)
             bar.update()
         runs.append(_retrieval(embed(out), tgt_emb, src_emb, cfg.repeats, cfg.seed + r))
     bar.close()
     base = _retrieval(src_emb, tgt_emb, src_emb, cfg.repeats, cfg.seed)
-    return {"rows": {"ours": _over_runs(runs), "source": _over_runs([base])}, "n": len(src),
-            "runs": cfg.task_runs}
+    # the source through the edit bundle's tokenizer and nothing else: what any output of the
+    # tokens keeps of the source at best
+    from msq.tasks.common import decode_features, encode_ids
+
+    trip_rep = gen_edit.tokenizer.representation
+    trip = []
+    for s in src:
+        f = trip_rep.encode(s)
+        trip.append(trip_rep.decode(decode_features(gen_edit, encode_ids(gen_edit, f),
+                                                    [len(f)])[0].numpy()))
+    roundtrip = _retrieval(embed(trip), tgt_emb, src_emb, cfg.repeats, cfg.seed)
+    return {"rows": {"ours": _over_runs(runs), "roundtrip": _over_runs([roundtrip]),
+                     "source": _over_runs([base])}, "n": len(src), "runs": cfg.task_runs,
+            "remask": cfg.edit_remask, "residual": cfg.edit_residual}
 
 
 # -- the run ----------------------------------------------------------------------------------
@@ -270,6 +307,7 @@ def section_settings(cfg: TasksEvalConfig, name: str) -> dict[str, Any]:
         return dict(common, edit_checkpoint=cfg.edit_checkpoint,
                     edit_stamp=_stamp(cfg.edit_checkpoint), edits_heldout=cfg.edits_heldout,
                     edit_limit=cfg.edit_limit, edit_steps=cfg.edit_steps, edit_cfg=cfg.edit_cfg,
+                    edit_remask=cfg.edit_remask, edit_residual=cfg.edit_residual,
                     task_runs=cfg.task_runs)
     common.update(checkpoint=cfg.checkpoint, checkpoint_stamp=_stamp(cfg.checkpoint),
                   heldout=cfg.heldout, limit=cfg.limit,

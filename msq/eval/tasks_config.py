@@ -39,6 +39,8 @@ class TasksEvalConfig:
     control_root: str = "trajectory"
     edit_steps: int = 1
     edit_cfg: float = 1.0
+    edit_remask: float = 1.0
+    edit_residual: bool = False
     seed: int = 0
     out: str = "outputs/eval/motion_tasks"
     force: bool = False
@@ -93,6 +95,8 @@ def check_config(cfg: TasksEvalConfig) -> None:
                                 ("control_root", cfg.control_root, ROOTS)):
         if value not in allowed:
             raise ConfigError(f"{key}={value!r}: expected one of {list(allowed)}")
+    if not 0.0 < cfg.edit_remask <= 1.0:
+        raise ConfigError(f"edit_remask={cfg.edit_remask}: expected a fraction in (0, 1]")
     for key in ("temperature", "cfg_scale", "edit_cfg"):
         if not getattr(cfg, key) >= 0:
             raise ConfigError(f"{key}={getattr(cfg, key)}: expected a number >= 0")

@@ -50,48 +50,63 @@ def _table(header: list[str], rows: list[list[str]]) -> list[str]:
 
 
 R_KEYS = (("top1", 3), ("top2", 3), ("top3", 3))
+# the foot contact cleanup (msq.foot_cleanup) on the same outputs: skating after, pose cost
+CLEAN_KEYS = (("skating_joints", 3), ("skating_cleaned", 3), ("cleanup_change_mm", 1))
+CLEAN_HEAD = ("Skating, joints ↓", "After cleanup ↓", "Cleanup change (mm)")
+CLEAN_NOTE = (" Skating, joints: the ratio on the output joints as they are; after cleanup: "
+              "the same joints after msq.foot_cleanup (configs/cleanup/feet.yaml); cleanup "
+              "change: the mean joint displacement it cost. \"Foot skating\" reads the "
+              "outputs re-encoded as h3d263 (lowest foot put on the floor), as before.")
 
 
 def _t2m(sec: dict[str, Any]) -> list[str]:
     cols = [*R_KEYS, ("fid", 3), ("mm_dist", 3), ("diversity", 3), ("multimodality", 3),
-            ("foot_skating", 3), ("mpjpe_mm", 1)]
+            ("foot_skating", 3), *CLEAN_KEYS, ("mpjpe_mm", 1)]
     rows = [[label] + [fmt(sec["rows"][key].get(k), d) for k, d in cols]
             for key, label in (("real", "Real (held-out)"), ("ours", "MSQ t2m (ours)"))]
     lines = _table(["Method", "R@1 ↑", "R@2 ↑", "R@3 ↑", "FID ↓", "MM-Dist ↓", "Diversity →",
-                    "MModality ↑", "Foot skating ↓", "MPJPE to GT (mm, ref.)"], rows)
+                    "MModality ↑", "Foot skating ↓", *CLEAN_HEAD, "MPJPE to GT (mm, ref.)"],
+                   rows)
     mae = sec.get("length_mae_frames")
     lines.append(f"{sec['n']} held-out windows, generated at the ground-truth length, "
                  f"{sec['runs']} run(s). Length estimator: mean absolute error "
                  + (f"{mae:.1f} frames at 20 fps." if mae is not None else "n/a (no estimator).")
                  + " Real FID: first half of the held-out set vs the second (finite-sample "
-                   "floor). MPJPE is a reference figure: t2m is not reconstruction.")
+                   "floor). MPJPE is a reference figure: t2m is not reconstruction."
+                 + CLEAN_NOTE)
     return lines
 
 
 def _control(sec: dict[str, Any]) -> list[str]:
     row = sec["rows"]["ours"]
     cols = [("pelvis_error_cm", 1), ("generated_pelvis_error_cm", 1), *R_KEYS, ("fid", 3),
-            ("foot_skating", 3)]
+            ("foot_skating", 3), *CLEAN_KEYS]
     lines = _table(["Method", "Pelvis error (cm) ↓", "Tokens alone (cm) ↓", "R@1 ↑", "R@2 ↑",
-                    "R@3 ↑", "FID ↓", "Foot skating ↓"],
+                    "R@3 ↑", "FID ↓", "Foot skating ↓", *CLEAN_HEAD],
                    [["MSQ control (ours)"] + [fmt(row.get(k), d) for k, d in cols]])
     lines.append(f"{sec['n']} held-out windows, each with its own pelvis trajectory and "
                  f"caption, {sec['runs']} run(s), heading={sec.get('heading', 'travel')}, "
                  f"root={sec.get('root', 'trajectory')}. Pelvis error: the output's (with "
                  "root=trajectory the asked heading and ground path are written back, so what "
                  "is left is the generated pelvis height); tokens alone: the root the generated "
-                 "tokens decode to, the model's own figure.")
+                 "tokens decode to, the model's own figure." + CLEAN_NOTE)
     return lines
 
 
 def _inpaint(sec: dict[str, Any]) -> list[str]:
-    cols = [("kept_error_mm", 1), *R_KEYS, ("fid", 3), ("foot_skating", 3)]
+    cols = [("kept_error_mm", 1), ("tokens_kept_error_mm", 1), ("seam_step_mm", 1), *R_KEYS,
+            ("fid", 3), ("foot_skating", 3), *CLEAN_KEYS]
     rows = [[mode] + [fmt(row.get(k), d) for k, d in cols] + [str(sec["skipped"][mode])]
             for mode, row in sec["rows"].items()]
-    lines = _table(["Mode", "Kept-part error (mm) ↓", "R@1 ↑", "R@2 ↑", "R@3 ↑", "FID ↓",
-                    "Foot skating ↓", "Skipped"], rows)
+    lines = _table(["Mode", "Kept-part error (mm) ↓", "Tokens alone (mm) ↓", "Seam step (mm)",
+                    "R@1 ↑", "R@2 ↑", "R@3 ↑", "FID ↓",
+                    "Foot skating ↓", *CLEAN_HEAD, "Skipped"], rows)
     lines.append(f"{sec['n']} held-out windows with their captions, {sec['runs']} run(s); "
-                 "kept-part error as msq.tasks.inpaint reports it (root-relative).")
+                 "kept-part error as msq.tasks.inpaint reports it (root-relative): the output "
+                 "keeps the given part as given (msq.tasks.inpaint_keep); tokens alone: the "
+                 "decoded tokens' own kept-part error before that; seam step: the mean over "
+                 "windows of the largest mean joint step across a seam (mm per frame)."
+                 + CLEAN_NOTE)
     return lines
 
 
@@ -102,11 +117,16 @@ def _edit(sec: dict[str, Any]) -> list[str]:
     if sec.get("not_run"):
         return _table(header, [[label] + [f"not run ({sec['not_run']})"] + [NA] * 7
                                for label in ("MSQ edit (ours)", "Source as prediction")])
+    labels = (("ours", "MSQ edit (ours)"), ("roundtrip", "Source through the tokenizer"),
+              ("source", "Source as prediction"))
     rows = [[label] + [fmt(sec["rows"][key].get(k), 3) for k in keys]
-            for key, label in (("ours", "MSQ edit (ours)"), ("source", "Source as prediction"))]
+            for key, label in labels if key in sec["rows"]]
     lines = _table(header, rows)
-    lines.append(f"{sec['n']} held-out triplets, batches of 32, {sec['runs']} run(s); "
-                 "g2t: edited vs target, g2s: edited vs source (cosine).")
+    lines.append(f"{sec['n']} held-out triplets, batches of 32, {sec['runs']} run(s), "
+                 f"remask={sec.get('remask', 1.0)}, residual={sec.get('residual', False)}; "
+                 "g2t: edited vs target, g2s: edited vs source (cosine). Source through the "
+                 "tokenizer: the source encoded and decoded by the edit bundle's tokenizer, "
+                 "no edit: the best any output of its tokens can keep of the source.")
     return lines
 
 

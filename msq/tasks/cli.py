@@ -66,6 +66,17 @@ def _load(cfg: SamplingConfig) -> Generator:
     return gen
 
 
+def _cleaned(motion: Motion, cfg: SamplingConfig) -> Motion:
+    """`motion` after the foot contact cleanup when `cleanup=true` (its summary printed)."""
+    if not cfg.cleanup:
+        return motion
+    from msq.foot_cleanup import clean_motion, cleanup_config, summary
+
+    motion = clean_motion(motion, config=cleanup_config())
+    print(summary(motion.meta["foot_cleanup"]))
+    return motion
+
+
 def _write(motion: Motion, out: Path, video: Path | None) -> str:
     if video is not None:
         from msq.skeleton_video import write_video
@@ -136,7 +147,7 @@ def generate_main(overrides: list[str]) -> None:
     gen = _load(cfg)
     motions = generate(gen, [cfg.text] * cfg.num, cfg.length, **cfg.sampling())
     for motion, (out, vid) in zip(motions, outputs, strict=True):
-        where = _write(motion, out, vid)
+        where = _write(_cleaned(motion, cfg), out, vid)
         print(f"generate {cfg.text!r}: {motion.num_frames} frames at {motion.fps:g} fps "
               f"({motion.duration:.2f} s) -> {where}")
 
@@ -164,6 +175,10 @@ def control_main(overrides: list[str]) -> None:
     if cfg.length is not None and cfg.length < len(traj):
         raise TaskError(f"length={cfg.length} is shorter than the trajectory ({len(traj)} "
                         "frames)")
+    from msq.tasks.control import check_trajectory
+
+    # speed, jumps and units are refused before the model loads (the file's rate is the model's)
+    check_trajectory(traj, _bundle_fps(cfg.checkpoint) or 20.0, f"trajectory={path}")
     found = frame_range(cfg.checkpoint)
     if cfg.length is None and found and not found[0] <= len(traj) <= found[1]:
         raise TaskError(f"trajectory length={len(traj)} frames: the model supports "
@@ -174,7 +189,7 @@ def control_main(overrides: list[str]) -> None:
     motion, err = control(gen, traj, cfg.text, length=cfg.length, heading=cfg.heading,
                           root=cfg.root, **cfg.sampling())
     motion.meta["trajectory"] = str(path)
-    where = _write(motion, out, vid)
+    where = _write(_cleaned(motion, cfg), out, vid)
     print(f"control {path.name}: {motion.num_frames} frames, mean pelvis error {err:.1f} cm "
           f"(root={cfg.root}; the tokens alone: "
           f"{motion.meta['generated_pelvis_error_cm']:.1f} cm) -> {where}")
@@ -198,7 +213,7 @@ def inpaint_main(overrides: list[str]) -> None:
     motion, err = inpaint(gen, source, cfg.mode, text=cfg.text, keep=cfg.keep,
                           **cfg.sampling())
     motion.meta["source"] = cfg.source
-    where = _write(motion, out, vid)
+    where = _write(_cleaned(motion, cfg), out, vid)
     print(f"inpaint {cfg.mode} of {cfg.source}: {motion.num_frames} frames, fixed tokens per "
           f"scale {motion.meta['fixed']}, kept-part error {err:.1f} mm -> {where}")
 
@@ -216,7 +231,8 @@ def edit_main(overrides: list[str]) -> None:
     gen = _load(cfg)
     check_edit_bundle(gen)
     source = at_model_rate(source, cfg.source, gen.tokenizer.fps)
-    motion = edit(gen, source, cfg.text, **cfg.sampling())
+    motion = edit(gen, source, cfg.text, remask=cfg.remask, residual=cfg.residual,
+                  **cfg.sampling())
     motion.meta["source"] = cfg.source
-    where = _write(motion, out, vid)
+    where = _write(_cleaned(motion, cfg), out, vid)
     print(f"edit {cfg.source} with {cfg.text!r}: {motion.num_frames} frames -> {where}")

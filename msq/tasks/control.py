@@ -75,7 +75,10 @@ HEADING_MIN_SPEED_MS = 0.3   # slower than this the facing direction is held, no
 HEADING_SMOOTH_FRAMES = 5    # moving-average window of the unwrapped facing angle
 HEADINGS = ("travel", "none")
 ROOTS = ("generated", "trajectory")
-MAX_SPEED_MS = 10.0      # faster than any human: the units are probably not metres
+MAX_SPEED_MS = 4.0       # sustained pelvis speed a person can be asked for (a run; walks 1-2)
+SPEED_WINDOW_S = 0.25    # the sustained speed is the mean over this window
+MAX_STEP_MS = 10.0       # one frame step faster than this is a jump in the path, not motion
+UNITS_SPEED_MS = 50.0    # beyond this (or the span) the units are probably not metres
 MAX_SPAN_M = 100.0       # larger than any capture volume
 
 
@@ -92,12 +95,25 @@ def check_trajectory(traj: Any, fps: float, where: str = "trajectory") -> np.nda
         bad = int(np.argwhere(~np.isfinite(arr).all(1))[0, 0])
         raise TaskError(f"{where}: NaN or inf at frame {bad}")
     arr = arr.astype(np.float64)
-    speed = float(np.linalg.norm(np.diff(arr, axis=0), axis=1).max() * fps)
+    step = np.linalg.norm(np.diff(arr, axis=0), axis=1)                      # (T-1,) m
+    speed = float(step.max() * fps)
     span = float((arr.max(0) - arr.min(0)).max())
-    if speed > MAX_SPEED_MS or span > MAX_SPAN_M:
+    if speed > UNITS_SPEED_MS or span > MAX_SPAN_M:
         raise TaskError(f"{where}: peak speed {speed:.1f} m/s and span {span:.1f} m at {fps:g} "
                         f"fps are not human (limits {MAX_SPEED_MS:g} m/s, {MAX_SPAN_M:g} m): the "
                         "positions are probably in cm or mm; give metres")
+    if speed > MAX_STEP_MS:
+        i = int(step.argmax())
+        raise TaskError(f"{where}: the path jumps {step[i]:.2f} m between frames {i} and {i + 1} "
+                        f"({speed:.1f} m/s at {fps:g} fps): a teleport no body can follow; "
+                        "give a continuous path")
+    width = max(1, int(round(SPEED_WINDOW_S * fps)))
+    sustained = np.convolve(step, np.ones(width) / width, mode="valid") * fps
+    if sustained.max() > MAX_SPEED_MS:
+        i = int(sustained.argmax())
+        raise TaskError(f"{where}: asks for {sustained[i]:.1f} m/s over frames {i}-{i + width} "
+                        f"({i / fps:.2f} s, {fps:g} fps); people walk at 1-2 m/s and run at up "
+                        f"to about {MAX_SPEED_MS:g} m/s: slow the path down or lengthen it")
     return arr
 
 

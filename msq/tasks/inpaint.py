@@ -16,6 +16,12 @@ a kept upper body should walk the same path. The region's feature channels are s
 body parts lie only in the kept region are fixed (all their tokens); the other scales
 regenerate. With the built-in presets `upper` fixes scale 1 (pelvis) and `lower` fixes scales 1
 and 2 (pelvis; pelvis + torso).
+
+What comes back keeps what was given: the decoded tokens alone drift on the kept part (coarse
+scales are regenerated under every kept token), so by default the kept frames / joints are the
+source's own and the generated part is fitted to them (`msq.tasks.inpaint_keep`: re-anchored
+root and heading, seams blended). `meta["tokens_kept_error_mm"]` keeps the tokens' own figure,
+`meta["seam_step_mm"]` the largest step across a seam (against `median_step_mm`).
 """
 
 from __future__ import annotations
@@ -44,6 +50,7 @@ from msq.tasks.common import (
     text_or_empty,
     token_counts,
 )
+from msq.tasks.inpaint_keep import keep_frames, keep_joints, seam_step
 
 if TYPE_CHECKING:
     from msq.transformer_io import Generator
@@ -52,6 +59,7 @@ TEMPORAL = ("prefix", "suffix", "inbetween")
 SPATIAL = ("upper", "lower")
 MODES = TEMPORAL + SPATIAL
 DEFAULT_KEEP = 0.3
+DEFAULT_BLEND_S = 0.25  # s of generated frames over which a seam's pose offset is blended away
 
 
 def kept_frames(frames: int, mode: str, keep: float = DEFAULT_KEEP) -> np.ndarray:
@@ -125,8 +133,13 @@ def _root_relative(joints: np.ndarray) -> np.ndarray:
 def inpaint(gen: Generator, motion: Motion, mode: str, *, text: str | None = None,
             keep: float | None = None, steps: int = 5, temperature: float = 1.0,
             top_k: int | None = None, cfg_scale: float = 1.0, seed: int | None = 0,
-            precision: str = "fp32") -> tuple[Motion, float]:
+            precision: str = "fp32", keep_given: bool = True, blend_s: float = DEFAULT_BLEND_S
+            ) -> tuple[Motion, float]:
     """Regenerate the part of `motion` (at the tokenizer's fps) that `mode` does not keep.
+    `keep_given` (default): the output carries the kept frames / joints of the source as given
+    and the generated part fitted to them (`msq.tasks.inpaint_keep`, seams blended over
+    `blend_s`); False: the decoded tokens as they are (`meta["tokens_kept_error_mm"]` is their
+    kept-part error either way).
     Returns (Motion in the representation's canonical frame, error in mm of the kept part
     against the source's canonical joints: MPJPE over kept frames for temporal modes, over the
     kept joints of all frames for spatial modes, with joints taken relative to their frame's
@@ -161,14 +174,28 @@ def inpaint(gen: Generator, motion: Motion, mode: str, *, text: str | None = Non
                  temperature=temperature, top_k=top_k, cfg_scale=cfg_scale, seed=seed,
                  fixed_ids=src_ids, fixed_mask=fixed, precision=precision)
     ids = [i.cpu() for i in ids]
-    joints = rep.decode(decode_features(gen, ids, [frames])[0].numpy())
+    decoded = rep.decode(decode_features(gen, ids, [frames])[0].numpy())
     ref = rep.decode(feats)
     pick = (kept, slice(None)) if mode in TEMPORAL else (slice(None), list(kept_joints))
-    err_global = mpjpe(joints[pick[0]][:, pick[1]], ref[pick[0]][:, pick[1]])
-    err = mpjpe(_root_relative(joints)[pick[0]][:, pick[1]],
-              _root_relative(ref)[pick[0]][:, pick[1]])
+
+    def kept_error(joints: np.ndarray) -> tuple[float, float]:
+        return (mpjpe(_root_relative(joints)[pick[0]][:, pick[1]],
+                      _root_relative(ref)[pick[0]][:, pick[1]]),
+                mpjpe(joints[pick[0]][:, pick[1]], ref[pick[0]][:, pick[1]]))
+
+    tokens_err, tokens_global = kept_error(decoded)
+    if keep_given and mode in TEMPORAL:
+        joints = keep_frames(decoded, ref, kept, int(round(blend_s * gen.tokenizer.fps)))
+    elif keep_given:
+        joints = keep_joints(decoded, ref, kept_joints)
+    else:
+        joints = decoded
+    err, err_global = kept_error(joints)
+    seam = seam_step(joints, kept) if mode in TEMPORAL else (None, None)
     meta = {"task": "inpaint", "mode": mode, "keep": keep, "kept_error_mm": err,
-            "kept_error_global_mm": err_global,
+            "kept_error_global_mm": err_global, "keep_given": keep_given,
+            "tokens_kept_error_mm": tokens_err, "tokens_kept_error_global_mm": tokens_global,
+            "seam_step_mm": seam[0], "median_step_mm": seam[1],
             "fixed": [int(f.sum()) for f in fixed], "steps": steps, "seed": seed,
             "source": str(motion.meta.get("source", "")), "ids": ids_lists(ids)}
     return Motion(joints=joints, fps=gen.tokenizer.fps, text=text or motion.text, meta=meta), err

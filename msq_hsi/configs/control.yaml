@@ -14,3 +14,4 @@ temperature: 1.0
 top_k: null         # sample among the k most likely codes; null = all
 seed: 0
 precision: fp32     # fp32 | bf16 (bfloat16 autocast: faster on CPUs with bf16 units, ids not bit-exact)
+cleanup: false      # foot contact cleanup on the output (msq.foot_cleanup; configs/cleanup/feet.yaml)

@@ -13,3 +13,6 @@ temperature: 1.0
 top_k: null         # sample among the k most likely codes; null = all
 seed: 0
 precision: fp32     # fp32 | bf16 (bfloat16 autocast: faster on CPUs with bf16 units, ids not bit-exact)
+cleanup: false      # foot contact cleanup on the output (msq.foot_cleanup; configs/cleanup/feet.yaml)
+remask: 1.0         # fraction of the source's tokens redrawn, the rest kept (1 = predict all)
+residual: false     # true: source + what the edit changed (the tokenizer's error of the rest stays out)

@@ -25,7 +25,8 @@ def test_generate_prints_what_it_understood_and_writes(tmp_path, capsys):
 @pytest.mark.parametrize("args, message", [
     (["generator=gan"], "unknown generator plugin 'gan'; available: control"),
     (["planner=rrt"], "unknown planner plugin 'rrt'; available: astar"),
-    (["hooks=[rank]"], "unknown sampler_hook plugin 'rank'; available: rerank, resample"),
+    (["hooks=[rank]"],
+     "unknown sampler_hook plugin 'rank'; available: footclean, rerank, resample"),
     (["loader=e57"], "unknown scene_loader plugin 'e57'; available: auto, demo, layout, mesh"),
     (["exporters=[fbx]"], "unknown exporter plugin 'fbx'"),
     (["hook_options={rerank: {n: 4}}"], "hook_options for ['rerank'], which hooks= does not name"),

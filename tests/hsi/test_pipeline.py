@@ -83,6 +83,34 @@ def test_resample_redraws_colliding_frames(room):
     assert rep["colliding_frames_final"] == [int(final)]
 
 
+def test_footclean_pins_feet_on_the_scene_floor_before_scoring(room):
+    """The hook's finish step runs before scoring: the returned motion carries its cleanup
+    report, its skating ratio falls, hips and everything above them are untouched, and the
+    scores are those of the cleaned motion."""
+    from hsi.hooks import HookError
+    from hsi.scoring.scorer import score
+
+    kw = dict(scene="demo:living_room", text="walk to the bookshelf", start=[2.2, -1.4], seed=1)
+    plain = run(PipelineConfig(**kw), scene=room)
+    r = run(PipelineConfig(**kw, hooks=["footclean"]), scene=room)
+    rep = r.hooks["footclean"]["motions"][0]
+    meta = r.motions[0].meta["foot_cleanup"]
+    assert rep["pins"] > 0 and rep["skating_ratio"][1] < rep["skating_ratio"][0]
+    assert meta["skating_after"]["ratio"] == pytest.approx(rep["skating_ratio"][1], abs=1e-4)
+    before, after = plain.motions[0].joints, r.motions[0].joints
+    legs = [4, 5, 7, 8, 10, 11]
+    still = [j for j in range(22) if j not in legs]
+    np.testing.assert_allclose(after[:, still], before[:, still], atol=1e-5)
+    assert np.abs(after[:, legs] - before[:, legs]).max() > 0.01
+    points = room.points(8192, seed=1)
+    mask = points.instance == r.grounding.target_id
+    again = score(r.motions[0], points, mask, "walk", scene=room)
+    assert again["foot_skating"] == pytest.approx(r.scores[0]["foot_skating"], rel=1e-6)
+    with pytest.raises(HookError, match="lock_root=true would move"):
+        run(PipelineConfig(**kw, hooks=["footclean"],
+                           hook_options={"footclean": {"lock_root": True}}), scene=room)
+
+
 def test_free_text_is_placed_at_the_start(room):
     r = run(PipelineConfig(scene="demo:living_room", text="a person waves both hands",
                            start=[2.2, -1.4], seed=0), scene=room)
@@ -107,7 +135,7 @@ def test_bad_settings_fail_before_work(room):
                                           "control"):
         run(PipelineConfig(generator="diffusion"), scene=room)
     with pytest.raises(PluginError, match="unknown sampler_hook plugin 'rerrank'; available: "
-                                          "rerank, resample"):
+                                          "footclean, rerank, resample"):
         run(PipelineConfig(hooks=["rerrank"]), scene=room)
     with pytest.raises(PipelineError, match="text= is empty"):
         PipelineConfig(text=" ")

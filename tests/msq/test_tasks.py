@@ -153,6 +153,10 @@ def test_control_fixes_the_trajectory_tokens(gen):
     (np.full((40, 3), np.nan), "NaN or inf at frame 0"),
     (np.stack([np.linspace(0, 300, 40), np.zeros(40), np.full(40, 90.0)], 1),
      "probably in cm or mm"),
+    (np.stack([np.linspace(0, 10, 40), np.zeros(40), np.full(40, 0.9)], 1),   # 5.1 m/s
+     r"asks for 5\.1 m/s over frames \d+-\d+ .*run at up to about 4 m/s"),
+    (np.stack([np.r_[np.zeros(20), np.full(20, 2.0)], np.zeros(40), np.full(40, 0.9)], 1),
+     r"jumps 2\.00 m between frames 19 and 20 \(40\.0 m/s"),
     (np.stack([np.linspace(0, 10, 200), np.zeros(200), np.full(200, 0.9)], 1),
      r"trajectory length=200 frames: the model supports 4\.\.96"),
 ])
@@ -186,13 +190,21 @@ def test_inpaint_keeps_the_source_tokens(gen, source, mode):
         n_fixed += int(f.sum())
     assert out.meta["fixed"] == [int(f.sum()) for f in fixed] and n_fixed > 0
     assert np.isfinite(err) and err == out.meta["kept_error_mm"]
+    # the output keeps the given frames as given; the tokens' own drift is reported beside
+    kept_src = gen.tokenizer.representation.decode(feats)[kept]  # the source, canonical frame
+    np.testing.assert_allclose(out.joints[kept], kept_src, atol=1e-4)
+    assert err < 0.5 < out.meta["tokens_kept_error_mm"]
+    raw, raw_err = inpaint(gen, motion, mode, text="a person walks", seed=2, keep_given=False)
+    assert raw_err == pytest.approx(out.meta["tokens_kept_error_mm"])
+    assert out.meta["seam_step_mm"] < 4 * out.meta["median_step_mm"] + 20.0
     if mode == "prefix":  # frames under fixed tokens of every scale decode near the source
         # (not exactly: the decoder's receptive field, about 9 latent steps each way, reaches
         # from frame 0 into the regenerated tokens after frame 18, and the random model's
         # tokens there differ from seed to seed, so the absolute bound is on the median)
         inner = []
         for s in (0, 1, 2):
-            j = inpaint(gen, motion, mode, text="a person walks", seed=s)[0].joints
+            j = inpaint(gen, motion, mode, text="a person walks", seed=s,
+                        keep_given=False)[0].joints
             near = np.linalg.norm(j[:8] - rec[:8], axis=-1).mean() * 1000
             far = np.linalg.norm(j[30:] - rec[30:], axis=-1).mean() * 1000
             assert near < far / 5, (s, near, far)
@@ -244,6 +256,26 @@ def test_edit_needs_an_edit_bundle_and_keeps_the_length(gen, source):
     assert out30.meta["resampled_from_fps"] == 30.0
     with pytest.raises(TaskError, match="is empty"):
         edit(editor, source[0], "")
+
+
+def test_edit_remask_keeps_source_tokens_and_residual_adds_the_change(source):
+    motion, feats, src_ids, rec = source
+    editor = tiny_generator("edit")
+    part = edit(editor, motion, "raise the arms", remask=0.3, seed=4)
+    kept = 0
+    g = torch.Generator().manual_seed(4)
+    for got, want in zip(part.meta["ids"], src_ids, strict=True):
+        fixed = (torch.rand(want.shape, generator=g) >= 0.3)[0, : len(got)]
+        got = torch.tensor(got)
+        assert torch.equal(got[fixed], want[0][: len(got)][fixed])
+        kept += int(fixed.sum())
+    assert kept > 0
+    res = edit(editor, motion, "raise the arms", remask=0.3, seed=4, residual=True)
+    rep = editor.tokenizer.representation
+    own = rep.decode(decode_features(editor, src_ids, [len(feats)])[0].numpy())
+    np.testing.assert_allclose(res.joints, rep.decode(feats) + part.joints - own, atol=1e-4)
+    with pytest.raises(TaskError, match="remask=0: expected the fraction"):
+        edit(editor, motion, "raise the arms", remask=0.0)
 
 
 def test_frames_to_tokens_covers_the_flagged_spans():

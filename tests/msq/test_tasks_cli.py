@@ -107,14 +107,21 @@ def test_control_and_its_errors(bundles, tmp_path, capsys):
     assert msq_main(["control", f"trajectory={tmp_path / 'cm.npy'}", f"out={bad}",
                      f"checkpoint={bundles[0]}"]) == 1
     assert "probably in cm or mm" in capsys.readouterr().err and not bad.exists()
+    # too fast for a person: refused before any model is loaded (no bundle at that path)
+    np.save(tmp_path / "fast.npy", traj * 5)                      # 6 m/s
+    assert msq_main(["control", f"trajectory={tmp_path / 'fast.npy'}", f"out={bad}",
+                     f"checkpoint={tmp_path / 'no-bundle'}"]) == 1
+    assert "asks for 6.0 m/s" in capsys.readouterr().err and not bad.exists()
 
 
 def test_inpaint_cli_and_its_errors(bundles, walk_file, tmp_path, capsys):
     out = tmp_path / "i.npz"
     assert msq_main(["inpaint", f"source={walk_file}", "mode=suffix", f"out={out}",
-                     f"checkpoint={bundles[0]}", "steps=2"]) == 0
-    assert "kept-part error" in capsys.readouterr().out
-    assert Motion.load(out).meta["mode"] == "suffix"
+                     f"checkpoint={bundles[0]}", "steps=2", "cleanup=true"]) == 0
+    printed = capsys.readouterr().out
+    assert "kept-part error" in printed and "foot cleanup: skating ratio" in printed
+    meta = Motion.load(out).meta
+    assert meta["mode"] == "suffix" and sum(meta["foot_cleanup"]["contacts"]) > 0
     bad = tmp_path / "bad.npz"
     assert msq_main(["inpaint", f"source={walk_file}", "mode=prefix", "keep=0.01", f"out={bad}",
                      f"checkpoint={bundles[0]}"]) == 1

@@ -38,6 +38,8 @@ control_heading: travel     # msq.tasks.control heading= (travel | none)
 control_root: trajectory    # msq.tasks.control root= (trajectory | generated)
 edit_steps: 1               # the paper predicts an edit in one iteration
 edit_cfg: 1.0               # classifier-free guidance of editing (1 = none)
+edit_remask: 1.0            # msq.tasks.edit remask= (fraction of the source's tokens redrawn)
+edit_residual: false        # msq.tasks.edit residual= (source + what the edit changed)
 seed: 0                     # first seed; repeats use seed, seed+1, ...
 out: outputs/eval/motion_tasks   # writes OUT.md and OUT.json
 force: false                # recompute finished sections
