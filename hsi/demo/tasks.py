@@ -116,6 +116,7 @@ def _inpaint(gen: Generator, cfg: TasksDemoConfig, scene_npz: Path, out: Path) -
                        fps=cfg.video_fps, style=style, title=f"inpaint {mode}: source | result")
         modes[mode] = {"kept_error_mm": float(err),
                        "kept_error_global_mm": float(result.meta["kept_error_global_mm"]),
+                       "tokens_kept_error_mm": float(result.meta["tokens_kept_error_mm"]),
                        "fixed_tokens": list(result.meta["fixed"]),
                        "files": [f"inpaint_{mode}.mp4", f"inpaint_{mode}.npz"]}
     return {"source": scene_npz.name, "text": source.text, "frames": source.num_frames,
@@ -156,7 +157,8 @@ def markdown_rows(s: dict) -> list[tuple[str, str]]:
     ]
     rows += [(f"inpaint {mode}", f"{i['source']} ({i['frames']} frames @ {i['fps']:g} fps): "
                                  f"kept-part error {m['kept_error_mm']:.1f} mm (pelvis-relative), "
-                                 f"{m['kept_error_global_mm']:.1f} mm global")
+                                 f"{m['kept_error_global_mm']:.1f} mm global (the tokens alone "
+                                 f"{m['tokens_kept_error_mm']:.1f} mm)")
              for mode, m in i["modes"].items()]
     rows.append(("tasks outputs", ", ".join(s["files"])))
     return rows

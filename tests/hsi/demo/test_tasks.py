@@ -91,7 +91,9 @@ def test_inpainting_figures_are_those_of_the_saved_results(stage):
     assert result.shape == ref.shape
     kept = kept_frames(len(ref), "inbetween")
     err = np.linalg.norm(rel(result)[kept] - rel(ref)[kept], axis=-1).mean() * 1000
-    assert inp["modes"]["inbetween"]["kept_error_mm"] == pytest.approx(err, rel=1e-4)
+    # the kept frames come back as given (float32 files: a few nanometres of rounding)
+    assert inp["modes"]["inbetween"]["kept_error_mm"] == pytest.approx(err, rel=1e-4, abs=1e-3)
+    assert err < 1e-3 < inp["modes"]["inbetween"]["tokens_kept_error_mm"]
     upper = Motion.load(out / "inpaint_upper.npz").joints
     # upper regenerates torso, arms and head: the pelvis scale is fixed, so the body changes
     assert np.abs(upper - result).max() > 1e-3
