@@ -65,6 +65,12 @@ class FootCleanupConfig:
 
     def __post_init__(self) -> None:
         for name, value in asdict(self).items():
+            if name == "lock_root":
+                if not isinstance(value, bool):
+                    raise ValueError(f"foot cleanup lock_root={value!r}: expected true or false")
+                continue
+            if isinstance(value, bool) or not isinstance(value, (int, float)):
+                raise ValueError(f"foot cleanup {name}={value!r}: expected a number")
             if not np.isfinite(value) or value < 0 or (name in ("height", "max_speed", "max_drift")
                                                         and value == 0):
                 raise ValueError(f"foot cleanup {name}={value}: expected a finite number >= 0 "
@@ -76,7 +82,7 @@ class FootCleanupReport:
     """What `clean_feet` did (JSON-friendly through `to_dict`)."""
 
     contact_frames: list[int]            # planted frames per foot joint (msq.skeleton.FEET)
-    contacts: list[int]                  # pinned stretches per foot joint
+    contacts: list[int]                  # pins per foot joint (contact pieces, `pieces`)
     unreached: int                       # frames where a pinned foot was beyond the leg's reach
     mean_change_mm: float                # mean over all joints and frames of the displacement
     max_change_mm: float
@@ -229,8 +235,11 @@ def clean_feet(joints: np.ndarray, fps: float, support: np.ndarray | None = None
                          f"metres, z-up), got {joints.shape}")
     if not np.isfinite(joints).all():
         raise ValueError("foot cleanup: joints contain NaN or inf")
-    if not (np.isfinite(fps) and fps > 0):
-        raise ValueError(f"foot cleanup: fps={fps}: expected a positive frame rate")
+    if isinstance(fps, bool) or not isinstance(fps, (int, float, np.number)) or not (
+            np.isfinite(fps) and fps > 0):
+        raise ValueError(f"foot cleanup: fps={fps!r}: expected a positive frame rate")
+    if len(joints) < 2:
+        raise ValueError(f"foot cleanup: {len(joints)} frame(s); a contact needs at least 2")
     if support is not None:
         try:
             support = np.broadcast_to(np.asarray(support, np.float64),
@@ -239,6 +248,8 @@ def clean_feet(joints: np.ndarray, fps: float, support: np.ndarray | None = None
             raise ValueError(f"foot cleanup: support of shape {np.shape(support)}; expected "
                              f"({len(joints)}, {len(FEET)}) heights under {FEET}, one height "
                              "or None") from None
+        if not np.isfinite(support).all():
+            raise ValueError("foot cleanup: support heights contain NaN or inf")
     before = _skating(joints, fps, support, cfg)
     source, shift = joints, np.zeros((len(joints), 2))
     if cfg.lock_root:
@@ -272,7 +283,10 @@ def clean_feet(joints: np.ndarray, fps: float, support: np.ndarray | None = None
     change = np.linalg.norm(out - source, axis=-1) * 1000.0
     planted = [int(c.sum()) for c in contact.T]
     report = FootCleanupReport(
-        contact_frames=planted, contacts=[len(runs(c)) for c in contact.T], unreached=unreached,
+        contact_frames=planted,
+        contacts=[len(pieces(joints[:, j, :2], c, cfg.max_drift)) for j, c in zip(FEET, contact.T,
+                                                                                strict=True)],
+        unreached=unreached,
         mean_change_mm=float(change.mean()), max_change_mm=float(change.max()),
         skating_before=before, skating_after=_skating(out, fps, support, cfg),
         note="" if sum(planted) else "no ground contact (no foot within "
@@ -290,9 +304,11 @@ def clean_motion(motion: Motion, support: np.ndarray | None = None,
 
 
 def cleanup_config(overrides: list[str] | None = None) -> FootCleanupConfig:
-    """configs/cleanup/feet.yaml with `key=value` overrides."""
+    """configs/cleanup/feet.yaml with a list of `key=value` overrides."""
     from msq.config import compose
 
+    if isinstance(overrides, str):
+        raise ValueError(f"cleanup_config({overrides!r}): expected a list of key=value strings")
     return compose("cleanup/feet", list(overrides or []), FootCleanupConfig)
 
 

@@ -28,13 +28,19 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 
 def main(argv: list[str] | None = None) -> None:
-    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0],
+                                 formatter_class=argparse.ArgumentDefaultsHelpFormatter)
     ap.add_argument("--checkpoint", default="checkpoints/msq-t2m")
     ap.add_argument("--heldout", default="outputs/captions/heldout")
     ap.add_argument("--every", type=int, default=15, help="every n-th held-out window")
     ap.add_argument("--cfg", type=float, default=4.0)
     ap.add_argument("--threads", type=int, default=1)
     args = ap.parse_args(argv)
+    if args.every < 1:
+        ap.error(f"--every {args.every}: expected at least 1")
+    for flag, path in (("--heldout", args.heldout), ("--checkpoint", args.checkpoint)):
+        if not Path(path).is_dir():
+            ap.error(f"{flag} {path}: not a folder")
 
     import torch
 

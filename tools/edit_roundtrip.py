@@ -18,12 +18,17 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 
 def main(argv: list[str] | None = None) -> None:
-    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0],
+                                 formatter_class=argparse.ArgumentDefaultsHelpFormatter)
     ap.add_argument("--checkpoint", nargs="+", default=["checkpoints/msq-edit"],
                     help="generator bundles whose tokenizer copy is measured")
     ap.add_argument("--heldout", default="outputs/edits/heldout")
     ap.add_argument("--evaluator", default="checkpoints/msq-eval")
     args = ap.parse_args(argv)
+    for flag, path in (("--heldout", args.heldout), ("--evaluator", args.evaluator),
+                       *(("--checkpoint", c) for c in args.checkpoint)):
+        if not Path(path).is_dir():
+            ap.error(f"{flag} {path}: not a folder")
 
     from msq.eval.evaluator import Evaluator
     from msq.eval.heldout import load_triplets

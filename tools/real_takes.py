@@ -79,11 +79,11 @@ def measure(root: Path, checkpoints: list[str]) -> None:
     from msq.tokenizer import MSQTokenizer
 
     torch.set_num_threads(2)
+    toks = {c: MSQTokenizer.from_pretrained(c) for c in checkpoints}  # a bad path fails first
     all_takes = takes(root)
     print("| take | windows | " + " | ".join(checkpoints) + " |")
     print("|---|---|" + "---|" * len(checkpoints))
     pooled: dict[str, list[float]] = {c: [] for c in checkpoints}
-    toks = {c: MSQTokenizer.from_pretrained(c) for c in checkpoints}
     for name in HELD_BVH + HELD_AMC:
         m = all_takes[name].resample(20.0)
         starts = range(0, max(len(m.joints) - WINDOW, 0) + 1, STRIDE)
@@ -116,8 +116,12 @@ def main() -> None:
     from msq_hsi.paths import data_root
 
     root = Path(args.root) if args.root else data_root() / "cmu"
-    if not root.is_dir():
-        raise SystemExit(f"{root}: not found; the real CMU takes are needed")
+    if not root.is_dir() or not (root / "asfamc").is_dir():
+        raise SystemExit(f"{root}: not found, or without asfamc/; the real CMU takes are needed "
+                         "(../shared/data/cmu)")
+    for c in args.checkpoint if args.what == "measure" else ():
+        if not (Path(c) / "config.json").is_file():
+            raise SystemExit(f"--checkpoint {c}: not a tokenizer folder (no config.json)")
     if args.what == "write":
         write(root, Path(args.out))
     else:

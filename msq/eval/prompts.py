@@ -76,11 +76,15 @@ def load_suite(path: str | Path) -> dict[str, dict[str, Any]]:
     checked (an empty prompt, an unknown fact, a category without checks are errors)."""
     import yaml
 
-    p = Path(path) if Path(path).is_file() else config_file("prompts", f"{path}.yaml")
+    name = str(path)[:-5] if str(path).endswith(".yaml") else str(path)
+    p = Path(path) if Path(path).is_file() else config_file("prompts", f"{name}.yaml")
     if not p.is_file():
         raise FileNotFoundError(f"suite={path}: not found; expected a YAML file of categories "
                                 "or a suite name under configs/prompts/ (e.g. everyday)")
-    data = yaml.safe_load(p.read_text())
+    try:
+        data = yaml.safe_load(p.read_text())
+    except yaml.YAMLError as err:
+        raise ValueError(f"suite={path}: not valid YAML: {' '.join(str(err).split())}") from None
     cats = data.get("categories") if isinstance(data, dict) else None
     if not isinstance(cats, dict) or not cats:
         raise ValueError(f"suite={path}: expected a top-level 'categories:' mapping")
@@ -89,7 +93,11 @@ def load_suite(path: str | Path) -> dict[str, dict[str, Any]]:
         where = f"suite={path}, category {name!r}"
         if not isinstance(body, dict) or not body.get("checks") or not body.get("prompts"):
             raise ValueError(f"{where}: expected 'checks:' and 'prompts:' lists, both non-empty")
-        prompts = [str(t) for t in body["prompts"]]
+        for key in ("checks", "prompts"):
+            if not isinstance(body[key], list) or not all(isinstance(x, str) for x in body[key]):
+                raise ValueError(f"{where}: {key} must be a list of strings, got "
+                                 f"{body[key]!r}")
+        prompts = list(body["prompts"])
         for i, t in enumerate(prompts):
             if not t.strip():
                 raise ValueError(f"{where}: prompt {i} is empty")
@@ -201,8 +209,19 @@ def prompts_config(overrides: list[str]) -> PromptsEvalConfig:
 
 
 def main(overrides: list[str] | None = None) -> None:
+    from msq.task_configs import check_length
+    from msq_hsi.atomic import check_output
+
     cfg = prompts_config(list(overrides or []))
-    load_suite(cfg.suite)  # a bad suite fails here, before the model loads
+    # a bad suite, length or output fails here, before the model loads
+    load_suite(cfg.suite)
+    if cfg.samples < 1:
+        raise ValueError(f"samples={cfg.samples}: expected at least 1 generation per prompt")
+    if cfg.threads < 0:
+        raise ValueError(f"threads={cfg.threads}: expected >= 0 (0 = torch's default)")
+    check_length(cfg.length, cfg.checkpoint)
+    check_output(f"{cfg.out}.json", "out")
+    check_output(f"{cfg.out}.md", "out")
     payload = run(cfg)
     tot = payload["overall"]
     print(f"prompt suite: {_pct(tot['checks_passed'], tot['checks_total'])} of checks pass, "

@@ -213,15 +213,26 @@ def inpaint_main(overrides: list[str]) -> None:
     motion, err = inpaint(gen, source, cfg.mode, text=cfg.text, keep=cfg.keep,
                           **cfg.sampling())
     motion.meta["source"] = cfg.source
-    where = _write(_cleaned(motion, cfg), out, vid)
+    cleaned = _cleaned(motion, cfg)
+    after = ""
+    if cfg.cleanup:  # the cleanup may move planted feet inside the kept part too: say by how much
+        from msq.tasks.inpaint import kept_part_change
+
+        moved = kept_part_change(motion, cleaned, cfg.mode, cfg.keep)
+        cleaned.meta["kept_change_by_cleanup_mm"] = moved
+        after = f" ({moved:.1f} mm more after the foot cleanup)"
+    where = _write(cleaned, out, vid)
     print(f"inpaint {cfg.mode} of {cfg.source}: {motion.num_frames} frames, fixed tokens per "
-          f"scale {motion.meta['fixed']}, kept-part error {err:.1f} mm -> {where}")
+          f"scale {motion.meta['fixed']}, kept-part error {err:.1f} mm{after} -> {where}")
 
 
 def edit_main(overrides: list[str]) -> None:
     from msq.tasks.common import TaskError
 
     cfg = parse("edit", overrides, EditConfig)
+    if not 0.0 < cfg.remask <= 1.0:
+        raise TaskError(f"remask={cfg.remask:g}: expected the fraction of the source's tokens "
+                        "to redraw, in (0, 1] (1 = predict every token)")
     if not cfg.text.strip():
         raise TaskError("text is empty: say how to change the motion, e.g. text=\"walk faster\"")
     ((out, vid),) = _check_outputs(cfg.out, cfg.video)

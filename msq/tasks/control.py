@@ -80,6 +80,7 @@ SPEED_WINDOW_S = 0.25    # the sustained speed is the mean over this window
 MAX_STEP_MS = 10.0       # one frame step faster than this is a jump in the path, not motion
 UNITS_SPEED_MS = 50.0    # beyond this (or the span) the units are probably not metres
 MAX_SPAN_M = 100.0       # larger than any capture volume
+PELVIS_Z_M = (0.05, 2.5)  # the pelvis' median height above the floor, lying to on a tall seat
 
 
 def check_trajectory(traj: Any, fps: float, where: str = "trajectory") -> np.ndarray:
@@ -102,6 +103,11 @@ def check_trajectory(traj: Any, fps: float, where: str = "trajectory") -> np.nda
         raise TaskError(f"{where}: peak speed {speed:.1f} m/s and span {span:.1f} m at {fps:g} "
                         f"fps are not human (limits {MAX_SPEED_MS:g} m/s, {MAX_SPAN_M:g} m): the "
                         "positions are probably in cm or mm; give metres")
+    z = float(np.median(arr[:, 2]))
+    if not PELVIS_Z_M[0] <= z <= PELVIS_Z_M[1]:
+        raise TaskError(f"{where}: the pelvis is at a median height of {z:.2f} m; expected "
+                        f"{PELVIS_Z_M[0]:g}-{PELVIS_Z_M[1]:g} m above the floor (about 0.9 m "
+                        "standing): positions are metres, z-up, the pelvis, not its ground path")
     if speed > MAX_STEP_MS:
         i = int(step.argmax())
         raise TaskError(f"{where}: the path jumps {step[i]:.2f} m between frames {i} and {i + 1} "
@@ -112,8 +118,8 @@ def check_trajectory(traj: Any, fps: float, where: str = "trajectory") -> np.nda
     if sustained.max() > MAX_SPEED_MS:
         i = int(sustained.argmax())
         raise TaskError(f"{where}: asks for {sustained[i]:.1f} m/s over frames {i}-{i + width} "
-                        f"({i / fps:.2f} s, {fps:g} fps); people walk at 1-2 m/s and run at up "
-                        f"to about {MAX_SPEED_MS:g} m/s: slow the path down or lengthen it")
+                        f"(from {i / fps:.2f} s at {fps:g} fps); people walk at 1-2 m/s and run "
+                        f"at up to about {MAX_SPEED_MS:g} m/s: slow the path down or lengthen it")
     return arr
 
 

@@ -201,6 +201,19 @@ def inpaint(gen: Generator, motion: Motion, mode: str, *, text: str | None = Non
     return Motion(joints=joints, fps=gen.tokenizer.fps, text=text or motion.text, meta=meta), err
 
 
+def kept_part_change(before: Motion, after: Motion, mode: str, keep: float | None = None
+                     ) -> float:
+    """Mean joint displacement (mm) over the part `mode` keeps between two versions of an
+    inpainted motion (e.g. before and after the foot cleanup)."""
+    a, b = before.joints, after.joints
+    if mode in TEMPORAL:
+        rows = kept_frames(len(a), mode, DEFAULT_KEEP if keep is None else keep)
+        return float(np.linalg.norm(a[rows] - b[rows], axis=-1).mean() * 1000.0)
+    regen = set(UPPER_BODY if mode == "upper" else BODY_PARTS["legs"])
+    cols = [j for j in range(NUM_JOINTS) if j not in regen]
+    return float(np.linalg.norm(a[:, cols] - b[:, cols], axis=-1).mean() * 1000.0)
+
+
 def reharmonise(gen: Generator, ids: Sequence[Tensor], regenerate: Sequence[Tensor], *,
                 text: str | None = None, steps: int = 5, temperature: float = 1.0,
                 top_k: int | None = None, cfg_scale: float = 1.0, seed: int | None = 0,

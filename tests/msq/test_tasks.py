@@ -155,6 +155,8 @@ def test_control_fixes_the_trajectory_tokens(gen):
      "probably in cm or mm"),
     (np.stack([np.linspace(0, 10, 40), np.zeros(40), np.full(40, 0.9)], 1),   # 5.1 m/s
      r"asks for 5\.1 m/s over frames \d+-\d+ .*run at up to about 4 m/s"),
+    (np.stack([np.linspace(0, 1, 40), np.zeros(40), np.zeros(40)], 1),      # a ground path
+     r"median height of 0\.00 m; expected 0\.05-2\.5 m"),
     (np.stack([np.r_[np.zeros(20), np.full(20, 2.0)], np.zeros(40), np.full(40, 0.9)], 1),
      r"jumps 2\.00 m between frames 19 and 20 \(40\.0 m/s"),
     (np.stack([np.linspace(0, 10, 200), np.zeros(200), np.full(200, 0.9)], 1),

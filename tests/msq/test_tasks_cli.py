@@ -122,6 +122,8 @@ def test_inpaint_cli_and_its_errors(bundles, walk_file, tmp_path, capsys):
     assert "kept-part error" in printed and "foot cleanup: skating ratio" in printed
     meta = Motion.load(out).meta
     assert meta["mode"] == "suffix" and sum(meta["foot_cleanup"]["contacts"]) > 0
+    moved = meta["kept_change_by_cleanup_mm"]            # the cleanup's cost on the kept part
+    assert f"({moved:.1f} mm more after the foot cleanup)" in printed
     bad = tmp_path / "bad.npz"
     assert msq_main(["inpaint", f"source={walk_file}", "mode=prefix", "keep=0.01", f"out={bad}",
                      f"checkpoint={bundles[0]}"]) == 1
@@ -131,6 +133,13 @@ def test_inpaint_cli_and_its_errors(bundles, walk_file, tmp_path, capsys):
                      f"checkpoint={bundles[0]}"]) == 1
     assert "stores no frame rate: the model expects 20 fps" in capsys.readouterr().err
     assert not bad.exists()
+
+
+def test_edit_remask_is_checked_before_loading(tmp_path, capsys):
+    out = tmp_path / "e.npz"
+    assert msq_main(["edit", f"source={tmp_path / 'x.npz'}", "text=walk faster", "remask=1.5",
+                     f"out={out}", f"checkpoint={tmp_path / 'no-bundle'}"]) == 1
+    assert "remask=1.5: expected the fraction" in capsys.readouterr().err
 
 
 def test_edit_cli(bundles, tmp_path, capsys):

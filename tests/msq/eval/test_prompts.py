@@ -70,6 +70,13 @@ def test_bad_suites_are_refused(tmp_path):
         load_suite(p)
     with pytest.raises(FileNotFoundError, match="suite=nope"):
         load_suite("nope")
+    p.write_text("categories:\n  walk:\n    checks: ['path_m >= 1']\n    prompts: walk\n")
+    with pytest.raises(ValueError, match="prompts must be a list of strings"):
+        load_suite(p)
+    p.write_text("categories: [\n")
+    with pytest.raises(ValueError, match="not valid YAML"):
+        load_suite(p)
+    assert load_suite("everyday.yaml").keys() == load_suite("everyday").keys()
 
 
 def test_score_counts_pairs_and_whole_samples():
@@ -112,3 +119,11 @@ def test_a_run_writes_its_own_facts(tmp_path, monkeypatch):
                         lambda path: pytest.fail("the model was loaded"))
     with pytest.raises(ValueError, match="prompt 0 is empty"):
         P.main([f"suite={suite}", f"out={tmp_path / 'q'}"])
+    suite.write_text("categories:\n  walk:\n    checks: ['path_m >= 1']\n    prompts: ['a']\n")
+    (tmp_path / "file").write_text("")
+    from msq_hsi.atomic import OutputError
+
+    with pytest.raises(OutputError, match="is a file, not a folder"):
+        P.main([f"suite={suite}", f"out={tmp_path / 'file' / 'q'}"])
+    with pytest.raises(ValueError, match="length=1000 frames"):
+        P.main([f"suite={suite}", "length=1000", f"out={tmp_path / 'q'}"])
