@@ -108,7 +108,9 @@ def test_control_and_its_errors(bundles, tmp_path, capsys):
                      f"checkpoint={bundles[0]}"]) == 1
     assert "probably in cm or mm" in capsys.readouterr().err and not bad.exists()
     # too fast for a person: refused before any model is loaded (no bundle at that path)
-    np.save(tmp_path / "fast.npy", traj * 5)                      # 6 m/s
+    fast = traj.copy()
+    fast[:, :2] *= 5.0                                            # 6 m/s at the same height
+    np.save(tmp_path / "fast.npy", fast)
     assert msq_main(["control", f"trajectory={tmp_path / 'fast.npy'}", f"out={bad}",
                      f"checkpoint={tmp_path / 'no-bundle'}"]) == 1
     assert "asks for 6.0 m/s" in capsys.readouterr().err and not bad.exists()
