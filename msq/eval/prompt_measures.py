@@ -26,7 +26,7 @@ from __future__ import annotations
 import numpy as np
 from scipy.ndimage import uniform_filter1d
 
-from msq.metrics import facing
+from msq.metrics import facing, wrap_angle
 from msq.skeleton import FEET, JOINT_INDEX
 
 SMOOTH_S = 0.5       # s; window that removes the step's sway from the pelvis path and heading
@@ -65,7 +65,7 @@ def measure(joints: np.ndarray, fps: float) -> dict[str, float]:
     wrists = j[:, list(_WRISTS)]
     rel = wrists - j[:, None, _PELVIS]
     duration = len(j) / fps
-    net = abs((head[-1] - head[0] + np.pi) % (2 * np.pi) - np.pi)
+    net = abs(float(wrap_angle(head[-1] - head[0])))
     return {
         "duration_s": duration, "path_m": path,
         "displacement_m": float(np.linalg.norm(move)), "speed_mps": path / duration,

@@ -118,6 +118,22 @@ def score_category(checks: list[Check], facts: list[list[dict[str, float]]]
             "per_check": {str(c): int(k) for c, k in zip(checks, per_check, strict=True)}}
 
 
+def check_config(cfg: PromptsEvalConfig) -> dict[str, dict[str, Any]]:
+    """Everything a run can get wrong before the model loads; returns the loaded suite."""
+    from msq.task_configs import check_length
+    from msq_hsi.atomic import check_output
+
+    suite = load_suite(cfg.suite)
+    if cfg.samples < 1:
+        raise ValueError(f"samples={cfg.samples}: expected at least 1 generation per prompt")
+    if cfg.threads < 0:
+        raise ValueError(f"threads={cfg.threads}: expected >= 0 (0 = torch's default)")
+    check_length(cfg.length, cfg.checkpoint)
+    check_output(f"{cfg.out}.json", "out")
+    check_output(f"{cfg.out}.md", "out")
+    return suite
+
+
 def run(cfg: PromptsEvalConfig, command: str | None = None) -> dict[str, Any]:
     import torch
 
@@ -126,9 +142,7 @@ def run(cfg: PromptsEvalConfig, command: str | None = None) -> dict[str, Any]:
     from msq.transformer_io import load_generator
     from msq_hsi.atomic import write_atomic
 
-    if cfg.samples < 1:
-        raise ValueError(f"samples={cfg.samples}: expected at least 1 generation per prompt")
-    suite = load_suite(cfg.suite)
+    suite = check_config(cfg)
     if cfg.threads > 0:
         torch.set_num_threads(cfg.threads)
     gen = load_generator(cfg.checkpoint)
@@ -209,20 +223,8 @@ def prompts_config(overrides: list[str]) -> PromptsEvalConfig:
 
 
 def main(overrides: list[str] | None = None) -> None:
-    from msq.task_configs import check_length
-    from msq_hsi.atomic import check_output
-
     cfg = prompts_config(list(overrides or []))
-    # a bad suite, length or output fails here, before the model loads
-    load_suite(cfg.suite)
-    if cfg.samples < 1:
-        raise ValueError(f"samples={cfg.samples}: expected at least 1 generation per prompt")
-    if cfg.threads < 0:
-        raise ValueError(f"threads={cfg.threads}: expected >= 0 (0 = torch's default)")
-    check_length(cfg.length, cfg.checkpoint)
-    check_output(f"{cfg.out}.json", "out")
-    check_output(f"{cfg.out}.md", "out")
-    payload = run(cfg)
+    payload = run(cfg)  # run checks everything before the model loads (check_config)
     tot = payload["overall"]
     print(f"prompt suite: {_pct(tot['checks_passed'], tot['checks_total'])} of checks pass, "
           f"{_pct(tot['samples_passed'], tot['samples_total'])} of samples pass all -> "

@@ -153,8 +153,11 @@ def canonical_transform(traj: np.ndarray, heading: str | np.ndarray = "travel"
     return origin, float(np.pi / 2 - np.arctan2(dy, dx))
 
 
-def rotate_z(points: np.ndarray, yaw: float) -> np.ndarray:
-    """Points `(..., 3)` rotated by `yaw` radians about +z."""
+def rotate_z(points: np.ndarray, yaw: float | np.ndarray) -> np.ndarray:
+    """Points `(..., 3)` rotated by `yaw` radians about +z: one angle, or one per leading index
+    (e.g. `(T,)` angles for `(T, J, 3)` points, frame by frame)."""
+    yaw = np.asarray(yaw, dtype=np.float64)
+    yaw = yaw.reshape(yaw.shape + (1,) * (np.ndim(points) - 1 - yaw.ndim))
     c, s = np.cos(yaw), np.sin(yaw)
     out = np.array(points, dtype=np.float64, copy=True)
     out[..., 0] = c * points[..., 0] - s * points[..., 1]

@@ -26,18 +26,8 @@ from collections.abc import Sequence
 import numpy as np
 
 from msq.foot_cleanup import runs
-from msq.metrics import facing
-
-
-def _turn(points: np.ndarray, angle: np.ndarray) -> np.ndarray:
-    """Points `(T, J, 3)` turned about z by `angle (T,)`."""
-    c, s = np.cos(angle)[:, None], np.sin(angle)[:, None]
-    x, y = points[..., 0], points[..., 1]
-    return np.stack([c * x - s * y, s * x + c * y, points[..., 2]], axis=-1)
-
-
-def _wrap(angle: np.ndarray | float) -> np.ndarray:
-    return (np.asarray(angle) + np.pi) % (2 * np.pi) - np.pi
+from msq.metrics import facing, wrap_angle
+from msq.tasks.control import rotate_z
 
 
 def _anchor(gen: np.ndarray, src: np.ndarray, a: int, b: int) -> np.ndarray:
@@ -46,16 +36,16 @@ def _anchor(gen: np.ndarray, src: np.ndarray, a: int, b: int) -> np.ndarray:
     frame carried by the transform of the nearest end (for the seam blend)."""
     frames = len(gen)
     seams = [t for t in (a - 1, b) if 0 <= t < frames]
-    turn = {t: float(_wrap(facing(src[t:t + 1]) - facing(gen[t:t + 1]))[0]) for t in seams}
+    turn = {t: float(wrap_angle(facing(src[t:t + 1]) - facing(gen[t:t + 1]))[0]) for t in seams}
     t = np.arange(frames)
     if len(seams) == 2:
         u = np.clip((t - seams[0]) / (seams[1] - seams[0]), 0.0, 1.0)
     else:
         u = np.zeros(frames)
     first, last = turn[seams[0]], turn[seams[-1]]
-    angle = first + u * _wrap(last - first)
+    angle = first + u * wrap_angle(last - first)
     pelvis = gen[:, :1]
-    turned = _turn(gen - pelvis, angle) + pelvis
+    turned = rotate_z(gen - pelvis, angle) + pelvis
     move = {s: src[s, 0] - turned[s, 0] for s in seams}
     shift = (1 - u)[:, None] * move[seams[0]] + u[:, None] * move[seams[-1]]
     shift[:, 2] = 0.0  # heights are the motion's own: the floor does not move
@@ -87,8 +77,8 @@ def keep_frames(gen: np.ndarray, src: np.ndarray, kept: np.ndarray, blend: int) 
 def keep_joints(gen: np.ndarray, src: np.ndarray, kept: Sequence[int]) -> np.ndarray:
     """Joints `(T, 22, 3)`: the `kept` joints of `src`, the others of `gen` carried per frame
     by the yaw + translation that takes gen's pelvis and hip axis to src's."""
-    turn = _wrap(facing(src) - facing(gen))
-    carried = _turn(gen - gen[:, :1], turn) + src[:, :1]
+    turn = wrap_angle(facing(src) - facing(gen))
+    carried = rotate_z(gen - gen[:, :1], turn) + src[:, :1]
     out = carried
     out[:, list(kept)] = src[:, list(kept)]
     return out

@@ -7,8 +7,9 @@ import numpy as np
 import pytest
 
 from msq.metrics import facing, heading_frame
+from msq.tasks.control import rotate_z
 from msq.tasks.inpaint import kept_frames
-from msq.tasks.inpaint_keep import _turn, keep_frames, keep_joints, seam_step
+from msq.tasks.inpaint_keep import keep_frames, keep_joints, seam_step
 
 
 @pytest.fixture(scope="module")
@@ -20,7 +21,7 @@ def takes(cmu_dir):
     src = load_bvh(cmu_dir / "131_01.bvh").resample(20).joints[:120].astype(np.float64)
     other = load_bvh(cmu_dir / "19_14.bvh").resample(20).joints.astype(np.float64)
     other = np.concatenate([other, other[::-1], other])[:120]
-    gen = _turn(other - other[:1, :1], np.full(120, np.radians(40.0))) + np.array([1.0, 0.5, 0])
+    gen = rotate_z(other - other[:1, :1], np.full(120, np.radians(40.0))) + np.array([1.0, 0.5, 0])
     gen[..., 2] = other[..., 2]
     return src, gen
 
@@ -56,6 +57,6 @@ def test_kept_joints_are_the_source_and_the_rest_rides_on_its_pelvis(takes, kept
     out = keep_joints(gen, src, kept)
     np.testing.assert_array_equal(out[:, list(kept)], src[:, list(kept)])
     free = [j for j in range(22) if j not in kept]
-    rel_out = _turn(out - src[:, :1], -facing(src))[:, free]
-    rel_gen = _turn(gen - gen[:, :1], -facing(gen))[:, free]
+    rel_out = rotate_z(out - src[:, :1], -facing(src))[:, free]
+    rel_gen = rotate_z(gen - gen[:, :1], -facing(gen))[:, free]
     np.testing.assert_allclose(rel_out, rel_gen, atol=1e-9)

@@ -60,22 +60,24 @@ def test_shipped_suite_has_the_asked_size():
     assert len(suite) >= 10 and sum(len(b["prompts"]) for b in suite.values()) >= 40
 
 
-def test_bad_suites_are_refused(tmp_path):
+@pytest.mark.parametrize("text, message", [
+    ("categories:\n  walk:\n    checks: ['path_m >= 1']\n    prompts: ['  ']\n",
+     "prompt 0 is empty"),
+    ("categories:\n  walk:\n    prompts: ['a person walks']\n", "'checks:' and 'prompts:'"),
+    ("categories:\n  walk:\n    checks: ['path_m >= 1']\n    prompts: walk\n",
+     "prompts must be a list of strings"),
+    ("categories: [\n", "not valid YAML"),
+])
+def test_bad_suites_are_refused(tmp_path, text, message):
     p = tmp_path / "s.yaml"
-    p.write_text("categories:\n  walk:\n    checks: ['path_m >= 1']\n    prompts: ['  ']\n")
-    with pytest.raises(ValueError, match="prompt 0 is empty"):
+    p.write_text(text)
+    with pytest.raises(ValueError, match=message):
         load_suite(p)
-    p.write_text("categories:\n  walk:\n    prompts: ['a person walks']\n")
-    with pytest.raises(ValueError, match="'checks:' and 'prompts:'"):
-        load_suite(p)
+
+
+def test_suites_are_found_by_name():
     with pytest.raises(FileNotFoundError, match="suite=nope"):
         load_suite("nope")
-    p.write_text("categories:\n  walk:\n    checks: ['path_m >= 1']\n    prompts: walk\n")
-    with pytest.raises(ValueError, match="prompts must be a list of strings"):
-        load_suite(p)
-    p.write_text("categories: [\n")
-    with pytest.raises(ValueError, match="not valid YAML"):
-        load_suite(p)
     assert load_suite("everyday.yaml").keys() == load_suite("everyday").keys()
 
 
