@@ -194,7 +194,8 @@ class FootClean:
                 "skating_ratio": [round(r["skating_before"]["ratio"], 4),
                                   round(r["skating_after"]["ratio"], 4)],
                 "mean_change_mm": round(r["mean_change_mm"], 2), "pins": sum(r["contacts"]),
-                "note": r["note"]})
+                "lifted_frames": sum(r["lifted_frames"]),
+                "airborne": [round(a, 4) for a in r["airborne"]], "note": r["note"]})
             out.append(cleaned)
         return out
 

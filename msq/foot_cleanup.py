@@ -13,41 +13,48 @@ The rule (every threshold in `FootCleanupConfig`, configs/cleanup/feet.yaml):
   swing foot passing low is not a contact); gaps up to `gap_s` are closed, contacts shorter
   than `min_contact_s` dropped, and a contact is split where the joint has slid `max_drift`
   from where the piece began (it is re-planted there rather than dragged back over a long
-  stretch);
+  stretch), at the first such frame where the other foot stands, so the re-plant can be lifted;
 - over each piece the joint's ground position (x, y) is pinned to its mean over the piece, its
-  height left as it is (a foot still rolls from heel to toe); for `blend_s` before and after
-  the pin is blended linearly with the motion's own position, and overlapping blends of
-  neighbouring pieces are averaged by weight. A joint that is not pinned follows the other
-  joint's correction, so the foot moves as one;
+  height left as it is (a foot still rolls from heel to toe). Where a contact was split the
+  joint steps from one pin to the next over a few frames around the split (a re-plant); for
+  `blend_s` before and after a contact the pin is blended linearly with the motion's own
+  position, overlapping blends of neighbouring contacts averaged by weight. A joint that is
+  not pinned follows the other joint's correction, so the foot moves as one; where the toe is
+  the firmer pin (heel off) the ankle keeps the foot's length from it;
+- a foot that still moves while low after pinning (a swing dragged along the ground, a
+  re-plant) is lifted clear of the ground, smoothly, where the other foot keeps the ground
+  (`msq.foot_lift`; `lift`, `lift_speed`, `clearance`, `lift_s`); the body is never lifted
+  off the ground it stood on, which `airborne` in the report shows (before, after);
 - the knee is placed by two-bone IK (`two_bone_ik`) from the unchanged hip, each frame's own
-  thigh and shin lengths kept, in the plane of the motion's own knee bend; a target beyond the
-  leg's reach is approached along the hip-target line (counted as `unreached`). The toe keeps
-  its frame's ankle-toe length. Nothing above the hips moves.
+  thigh and shin lengths kept, in the plane of the motion's own knee bend; a pin beyond the
+  leg's reach is followed only as far as the leg reaches, at the height asked (`within_reach`,
+  counted as `unreached`), so a straightening leg never lifts the foot. The toe keeps its
+  frame's ankle-toe length and its goal's height (`place_toe`). Nothing above the hips moves.
 - `lock_root` first shifts the whole body horizontally by the mean slide of the planted joints
   (the classic root fix): it removes a slide of the whole body that no leg can absorb, and
   moves the path with it, so it is off by default and wrong for trajectory control.
 A motion with no planted frame (lying on a bed, every frame of a jump in the air) comes back
-unchanged, and the report says so.
+unchanged, and the report says so; so does one the cleanup would make skate more or leave
+the ground more (`kept_source`, a guard).
 """
 
 from __future__ import annotations
 
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, dataclass, field
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
 from scipy.ndimage import uniform_filter1d
 
-from msq.metrics import foot_skating
-from msq.skeleton import FEET, JOINT_INDEX
+from msq.foot_lift import lift_leg, swing_lifts
+from msq.leg_ik import place_toe, two_bone_ik, within_reach
+from msq.metrics import airborne, foot_skating
+from msq.skeleton import FEET, LEGS
 
 if TYPE_CHECKING:
     from msq.motion import Motion
 
 #: (hip, knee, ankle, toe base) of each leg, left then right
-LEGS: tuple[tuple[int, int, int, int], ...] = tuple(
-    tuple(JOINT_INDEX[f"{side}_{name}"] for name in ("hip", "knee", "ankle", "foot"))
-    for side in ("l", "r"))
 
 
 @dataclass
@@ -58,23 +65,32 @@ class FootCleanupConfig:
     min_contact_s: float = 0.1  # s; shorter contacts are dropped
     gap_s: float = 0.1          # s; shorter gaps between two contacts are closed
     blend_s: float = 0.15       # s; linear blend in and out of each pinned stretch
-    max_drift: float = 0.2      # m; a contact is split where the foot slid this far (re-planted)
+    max_drift: float = 0.3      # m; a contact is split where the foot slid this far (re-planted)
+    max_wait_drift: float = 0.45  # m; a re-plant waiting for the other foot goes ahead anyway here
+    replant_s: float = 0.1      # s; a re-plant steps from one pin to the next over about this long
     # also move the whole body so planted feet stop sliding (the path changes: not for control)
     lock_root: bool = False
     sole_offset: float = 0.0    # m; the sole lies this far below the foot joints
+    # a foot that still moves while low after pinning is a swing: raise it clear of the ground
+    lift: bool = True
+    lift_speed: float = 0.5     # m/s; a low foot moving faster than this is lifted (the metric's)
+    clearance: float = 0.01     # m; a lifted sole clears `height` by this much
+    lift_s: float = 0.1         # s; the lift rises and falls over this long
 
     def __post_init__(self) -> None:
         for name, value in asdict(self).items():
-            if name == "lock_root":
+            if name in ("lock_root", "lift"):
                 if not isinstance(value, bool):
-                    raise ValueError(f"foot cleanup lock_root={value!r}: expected true or false")
+                    raise ValueError(f"foot cleanup {name}={value!r}: expected true or false")
                 continue
             if isinstance(value, bool) or not isinstance(value, (int, float)):
                 raise ValueError(f"foot cleanup {name}={value!r}: expected a number")
-            if not np.isfinite(value) or value < 0 or (name in ("height", "max_speed", "max_drift")
-                                                        and value == 0):
+            if not np.isfinite(value) or value < 0 or (
+                    name in ("height", "max_speed", "max_drift", "lift_speed") and value == 0) or (
+                    name == "max_wait_drift" and value < self.max_drift):
                 raise ValueError(f"foot cleanup {name}={value}: expected a finite number >= 0 "
-                                 "(> 0 for height, max_speed and max_drift)")
+                                 "(> 0 for height, max_speed, max_drift and lift_speed; "
+                                 "max_wait_drift >= max_drift)")
 
 
 @dataclass
@@ -90,6 +106,10 @@ class FootCleanupReport:
     skating_after: dict[str, float]
     note: str = ""
     root_shift_m: float = 0.0            # lock_root: the largest horizontal shift of the body
+    lifted_frames: list[int] = field(default_factory=lambda: [0, 0])  # per leg (left, right)
+    max_lift_mm: float = 0.0
+    airborne: list[float] = field(default_factory=lambda: [0.0, 0.0])  # msq.metrics.airborne
+    kept_source: bool = False            # the cleanup would have raised the ratio: not applied
 
     @property
     def changed(self) -> bool:
@@ -138,67 +158,58 @@ def foot_contacts(joints: np.ndarray, fps: float, support: np.ndarray | None = N
     return np.stack([tidy(c, gap, shortest) for c in (low & slow).T], axis=1)
 
 
-def two_bone_ik(hip: np.ndarray, knee: np.ndarray, ankle: np.ndarray, target: np.ndarray,
-                eps: float = 1e-6) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Place a leg's knee and ankle so the ankle reaches `target`, all `(N, 3)`: the hip stays,
-    the thigh |knee - hip| and shin |ankle - knee| keep their lengths, the knee bends in the
-    plane of the given knee. Returns (knee, ankle, reached `(N,)` bool); an unreachable target
-    is approached along the hip-target line (leg straight, or folded for one too close)."""
-    thigh = np.linalg.norm(knee - hip, axis=-1)
-    shin = np.linalg.norm(ankle - knee, axis=-1)
-    to = target - hip
-    dist = np.linalg.norm(to, axis=-1)
-    axis = to / np.maximum(dist, eps)[:, None]
-    lo, hi = np.abs(thigh - shin) + 1e-5, thigh + shin - 1e-5
-    reach = np.clip(dist, lo, hi)
-    reached = (dist >= lo - 1e-9) & (dist <= hi + 1e-9)
-    bend = knee - hip
-    pole = bend - (bend * axis).sum(-1, keepdims=True) * axis
-    norm = np.linalg.norm(pole, axis=-1)
-    flat = norm < 1e-6  # a straight leg along the axis: keep the bend of the given shin instead
-    if flat.any():
-        alt = (ankle - hip)[flat]
-        alt = alt - (alt * axis[flat]).sum(-1, keepdims=True) * axis[flat]
-        pole[flat], norm[flat] = alt, np.linalg.norm(alt, axis=-1)
-    pole = pole / np.maximum(norm, eps)[:, None]
-    along = (thigh ** 2 - shin ** 2 + reach ** 2) / (2 * reach)
-    across = np.sqrt(np.maximum(thigh ** 2 - along ** 2, 0.0))
-    new_knee = hip + along[:, None] * axis + across[:, None] * pole
-    return new_knee, hip + reach[:, None] * axis, reached
-
-
-def pieces(xy: np.ndarray, contact: np.ndarray, max_drift: float) -> list[tuple[int, int]]:
+def pieces(xy: np.ndarray, contact: np.ndarray, max_drift: float,
+           splittable: np.ndarray | None = None, max_wait_drift: float | None = None
+           ) -> list[tuple[int, int]]:
     """The contact stretches of one joint, each split where the joint has moved more than
     `max_drift` (m) from where the piece began: a foot that slides far is re-planted, not
-    dragged back over the whole stretch."""
+    dragged back over the whole stretch. `splittable` `(T,)` bool: the frames a split may fall
+    on (the other foot on the ground, so the re-plant can be lifted); a split that is due waits
+    for the next such frame, or until the joint has moved `max_wait_drift` (a leg cannot hold a
+    pin far behind the body)."""
+    wait = np.inf if max_wait_drift is None else max_wait_drift
     out = []
     for a, b in runs(contact):
         start = a
         for t in range(a + 1, b):
-            if np.linalg.norm(xy[t] - xy[start]) > max_drift:
+            drift = np.linalg.norm(xy[t] - xy[start])
+            if drift > max_drift and (splittable is None or splittable[t] or drift > wait):
                 out.append((start, t))
                 start = t
         out.append((start, b))
     return out
 
 
-def pin_offsets(xy: np.ndarray, contact: np.ndarray, blend: int, max_drift: float
+def pin_offsets(xy: np.ndarray, contact: np.ndarray, blend: int, max_drift: float,
+                hop: int = 1, parts: list[tuple[int, int]] | None = None
                 ) -> tuple[np.ndarray, np.ndarray]:
     """One joint's ground position `(T, 2)` and its contact frames `(T,)` -> (the horizontal
     correction `(T, 2)` that holds it at its mean position over each piece of a contact
-    (`pieces`), weight `(T,)` of the pin). A piece's weight is 1 inside it and ramps linearly
-    to 0 over `blend` frames on each side; where ramps overlap (neighbouring pieces), the pins
-    are averaged by weight, so the foot moves from one pin to the next over the overlap."""
+    (`pieces`), weight `(T,)` of the pin). Inside a contact the weight is 1; where a contact
+    was split, the joint steps from one pin to the next over `2 hop` frames around the split
+    (a re-plant: quick, and lifted clear of the ground afterwards where the other foot stands),
+    so no pin drifts towards its neighbour. Outside, the weight ramps linearly to 0 over
+    `blend` frames on each side; where the ramps of two contacts overlap, their pins are
+    averaged by weight, so the foot moves from one to the next over the overlap. `parts`: the
+    pieces when already cut (`pieces`), else cut here."""
     frames = len(xy)
     pull, total, weight = np.zeros_like(xy), np.zeros(frames), np.zeros(frames)
-    for a, b in pieces(xy, contact, max_drift):
-        pin = xy[a:b].mean(axis=0)
+    parts = pieces(xy, contact, max_drift) if parts is None else parts
+    for a, b in runs(contact):
+        mine = [(p, q) for p, q in parts if a <= p < b]
+        target = np.concatenate([np.repeat(xy[p:q].mean(axis=0, keepdims=True), q - p, axis=0)
+                                 for p, q in mine])                           # (b - a, 2)
+        for _, split in mine[:-1]:
+            lo, hi = max(a, split - hop), min(b, split + hop)
+            start, end = target[split - 1 - a].copy(), target[split - a].copy()
+            frac = (np.arange(lo, hi) - lo + 1) / (hi - lo + 1)
+            target[lo - a:hi - a] = start + frac[:, None] * (end - start)
         span = np.arange(max(a - blend, 0), min(b + blend, frames))
         w = np.ones(len(span))
         before, after = span < a, span >= b
         w[before] = 1.0 - (a - span[before]) / (blend + 1)
         w[after] = 1.0 - (span[after] - b + 1) / (blend + 1)
-        pull[span] += w[:, None] * pin
+        pull[span] += w[:, None] * target[np.clip(span - a, 0, b - a - 1)]
         total[span] += w
         weight[span] = np.maximum(weight[span], w)
     held = total > 0
@@ -217,18 +228,56 @@ def root_slide(joints: np.ndarray, contact: np.ndarray) -> np.ndarray:
     return np.concatenate([np.zeros((1, 2)), -np.cumsum(slide, axis=0)])
 
 
+def _pin_leg(joints: np.ndarray, out: np.ndarray, leg: tuple[int, int, int, int],
+             contact: np.ndarray, fps: float, cfg: FootCleanupConfig) -> tuple[int, list[int]]:
+    """Pin one leg's ankle and toe base over their contacts (`pin_offsets`), the knee by IK;
+    writes `out` and returns (the frames where a pin was beyond the leg's reach, the pieces
+    of the ankle and of the toe)."""
+    hip, knee, ankle, toe = leg
+    ca, ct = contact[:, FEET.index(ankle)], contact[:, FEET.index(toe)]
+    if not (ca.any() or ct.any()):
+        return 0, [0, 0]
+    # a re-plant waits for the other foot to stand, so that it can be lifted (msq.foot_lift)
+    stand = contact[:, [FEET.index(j) for j in FEET if j not in (ankle, toe)]].any(axis=1)
+    splittable = stand & np.r_[stand[:1], stand[:-1]] & np.r_[stand[1:], stand[-1:]]
+    blend, hop = int(round(cfg.blend_s * fps)), max(1, int(round(cfg.replant_s * fps / 2)))
+    cut = [pieces(joints[:, j, :2], c, cfg.max_drift, splittable, cfg.max_wait_drift)
+           for j, c in ((ankle, ca), (toe, ct))]
+    da, wa = pin_offsets(joints[:, ankle, :2], ca, blend, cfg.max_drift, hop, cut[0])
+    dt, wt = pin_offsets(joints[:, toe, :2], ct, blend, cfg.max_drift, hop, cut[1])
+    # a joint that is not pinned follows the other's correction: the foot moves as one
+    move_a = da + (1.0 - wa)[:, None] * dt
+    move_t = dt + (1.0 - wt)[:, None] * da
+    t = np.flatnonzero((wa > 0) | (wt > 0))
+    goal_a = joints[t, ankle].copy()
+    goal_a[:, :2] += move_a[t]
+    goal_t = joints[t, toe].copy()
+    goal_t[:, :2] += move_t[t]
+    toe_len = np.linalg.norm(joints[t, toe] - joints[t, ankle], axis=-1)
+    # where the toe is the more firmly pinned joint (heel off, the foot rolling over its toes)
+    # the ankle goes where it keeps the foot's length from the pinned toe, so the toe holds
+    toe_first = wt[t] > wa[t]
+    heel = goal_a[toe_first] - goal_t[toe_first]
+    heel /= np.maximum(np.linalg.norm(heel, axis=-1), 1e-9)[:, None]
+    goal_a[toe_first] = goal_t[toe_first] + toe_len[toe_first, None] * heel
+    reach = (np.linalg.norm(joints[t, knee] - joints[t, hip], axis=-1)
+             + np.linalg.norm(joints[t, ankle] - joints[t, knee], axis=-1) - 2e-5)
+    goal_a, short = within_reach(joints[t, hip], joints[t, ankle], goal_a, reach)
+    new_knee, new_ankle, _ = two_bone_ik(joints[t, hip], joints[t, knee], joints[t, ankle],
+                                         goal_a)
+    out[t, knee], out[t, ankle] = new_knee, new_ankle
+    out[t, toe] = place_toe(new_ankle, goal_t, toe_len)
+    return int((short & (np.maximum(wa, wt)[t] > 0.5)).sum()), [len(c) for c in cut]
+
+
 def _skating(joints: np.ndarray, fps: float, support: np.ndarray | None, cfg: FootCleanupConfig
              ) -> dict[str, float]:
     s = foot_skating(joints, fps, support, height=cfg.height, sole_offset=cfg.sole_offset)
     return {"speed": s.speed, "ratio": s.ratio}
 
 
-def clean_feet(joints: np.ndarray, fps: float, support: np.ndarray | None = None,
-               config: FootCleanupConfig | None = None) -> tuple[np.ndarray, FootCleanupReport]:
-    """Joints `(T, 22, 3)` (metres, z-up) at `fps` -> (cleaned joints, report); `support`
-    `(T, 4)` heights of the surface under the foot joints `msq.skeleton.FEET`, one height, or
-    None for the floor z = 0 (module docstring)."""
-    cfg = config or FootCleanupConfig()
+def _checked(joints: np.ndarray, fps: float, support: np.ndarray | None
+             ) -> tuple[np.ndarray, np.ndarray | None]:
     joints = np.asarray(joints, np.float64)
     if joints.ndim != 3 or joints.shape[1:] != (22, 3):
         raise ValueError(f"foot cleanup: joints must be (T, 22, 3) (msq.skeleton's joints, "
@@ -250,48 +299,56 @@ def clean_feet(joints: np.ndarray, fps: float, support: np.ndarray | None = None
                              "or None") from None
         if not np.isfinite(support).all():
             raise ValueError("foot cleanup: support heights contain NaN or inf")
+    return joints, support
+
+
+def clean_feet(joints: np.ndarray, fps: float, support: np.ndarray | None = None,
+               config: FootCleanupConfig | None = None) -> tuple[np.ndarray, FootCleanupReport]:
+    """Joints `(T, 22, 3)` (metres, z-up) at `fps` -> (cleaned joints, report); `support`
+    `(T, 4)` heights of the surface under the foot joints `msq.skeleton.FEET`, one height, or
+    None for the floor z = 0 (module docstring)."""
+    cfg = config or FootCleanupConfig()
+    joints, support = _checked(joints, fps, support)
     before = _skating(joints, fps, support, cfg)
+    air_before = airborne(joints, support, height=cfg.height, sole_offset=cfg.sole_offset)
     source, shift = joints, np.zeros((len(joints), 2))
     if cfg.lock_root:
         shift = root_slide(joints, foot_contacts(joints, fps, support, cfg))
         joints = joints + np.concatenate([shift, np.zeros((len(joints), 1))], axis=1)[:, None]
     contact = foot_contacts(joints, fps, support, cfg)
-    out, unreached = joints.copy(), 0
-    blend = int(round(cfg.blend_s * fps))
-    for hip, knee, ankle, toe in LEGS:
-        ca, ct = contact[:, FEET.index(ankle)], contact[:, FEET.index(toe)]
-        if not (ca.any() or ct.any()):
-            continue
-        da, wa = pin_offsets(joints[:, ankle, :2], ca, blend, cfg.max_drift)
-        dt, wt = pin_offsets(joints[:, toe, :2], ct, blend, cfg.max_drift)
-        # a joint that is not pinned follows the other's correction: the foot moves as one
-        move_a = da + (1.0 - wa)[:, None] * dt
-        move_t = dt + (1.0 - wt)[:, None] * da
-        t = np.flatnonzero((wa > 0) | (wt > 0))
-        goal_a = joints[t, ankle].copy()
-        goal_a[:, :2] += move_a[t]
-        goal_t = joints[t, toe].copy()
-        goal_t[:, :2] += move_t[t]
-        new_knee, new_ankle, reached = two_bone_ik(joints[t, hip], joints[t, knee],
-                                                   joints[t, ankle], goal_a)
-        unreached += int((~reached & (np.maximum(wa, wt)[t] > 0.5)).sum())
-        toe_len = np.linalg.norm(joints[t, toe] - joints[t, ankle], axis=-1)
-        toward = goal_t - new_ankle
-        toward /= np.maximum(np.linalg.norm(toward, axis=-1), 1e-9)[:, None]
-        out[t, knee], out[t, ankle] = new_knee, new_ankle
-        out[t, toe] = new_ankle + toe_len[:, None] * toward
-    change = np.linalg.norm(out - source, axis=-1) * 1000.0
+    out, unreached, pins = joints.copy(), 0, []
+    for leg in LEGS:
+        short, cut = _pin_leg(joints, out, leg, contact, fps, cfg)
+        unreached, pins = unreached + short, pins + cut
+    level = np.zeros((len(out), len(FEET))) if support is None else support
+    lifted, max_lift = [0, 0], 0.0
+    if cfg.lift and contact.any():
+        for side, (leg, lift) in enumerate(zip(LEGS, swing_lifts(out, level, fps, cfg),
+                                               strict=True)):
+            if lift.any():
+                lift_leg(out, leg, lift)
+                lifted[side], max_lift = int((lift > 0).sum()), max(max_lift, float(lift.max()))
+    after = _skating(out, fps, support, cfg)
+    air_after = airborne(out, support, height=cfg.height, sole_offset=cfg.sole_offset)
     planted = [int(c.sum()) for c in contact.T]
+    note = "" if sum(planted) else ("no ground contact (no foot within "
+                                    f"{cfg.height:g} m of its support and slower than "
+                                    f"{cfg.max_speed:g} m/s): unchanged")
+    # a guard: a cleanup that would skate more, or leave the ground more, is not applied
+    kept = after["ratio"] > before["ratio"] or air_after > air_before + 1e-9
+    if kept:
+        note = (f"the cleanup would have changed the skating ratio {before['ratio']:.3f} -> "
+                f"{after['ratio']:.3f} and the airborne share {air_before:.3f} -> "
+                f"{air_after:.3f}: unchanged")
+        out, after, air_after = source.copy(), before, air_before
+        unreached, pins, lifted, max_lift, shift = 0, [0] * len(FEET), [0, 0], 0.0, 0 * shift
+    change = np.linalg.norm(out - source, axis=-1) * 1000.0
     report = FootCleanupReport(
-        contact_frames=planted,
-        contacts=[len(pieces(joints[:, j, :2], c, cfg.max_drift)) for j, c in zip(FEET, contact.T,
-                                                                                strict=True)],
-        unreached=unreached,
+        contact_frames=planted, contacts=pins, unreached=unreached,
         mean_change_mm=float(change.mean()), max_change_mm=float(change.max()),
-        skating_before=before, skating_after=_skating(out, fps, support, cfg),
-        note="" if sum(planted) else "no ground contact (no foot within "
-        f"{cfg.height:g} m of its support and slower than {cfg.max_speed:g} m/s): unchanged",
-        root_shift_m=float(np.linalg.norm(shift, axis=-1).max()))
+        skating_before=before, skating_after=after, note=note,
+        root_shift_m=float(np.linalg.norm(shift, axis=-1).max()), lifted_frames=lifted,
+        max_lift_mm=max_lift * 1000.0, kept_source=kept, airborne=[air_before, air_after])
     return out, report
 
 
@@ -318,4 +375,5 @@ def summary(report: dict[str, Any]) -> str:
         return f"foot cleanup: {report['note']}"
     return (f"foot cleanup: skating ratio {report['skating_before']['ratio']:.3f} -> "
             f"{report['skating_after']['ratio']:.3f}, mean joint change "
-            f"{report['mean_change_mm']:.1f} mm, {sum(report['contacts'])} pins")
+            f"{report['mean_change_mm']:.1f} mm, {sum(report['contacts'])} pins, "
+            f"{sum(report.get('lifted_frames', [0]))} foot-frames lifted")

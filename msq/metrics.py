@@ -138,3 +138,23 @@ def foot_skating(joints: np.ndarray, fps: float, support: np.ndarray | float | N
     fast = planted & (speed > threshold) & (smooth > threshold)
     mean_speed = float(speed[planted].mean()) if planted.any() else 0.0
     return FootSkating(mean_speed, float(fast.any(axis=1).mean()))
+
+
+def airborne(joints: np.ndarray, support: np.ndarray | float | None = None, *,
+             feet: Sequence[int] = FEET, height: float = 0.05, sole_offset: float = 0.0
+             ) -> float:
+    """Share of the frames of `joints (T, J, 3)` in which no foot joint (`feet`) lies within
+    `height` of its support (`support` as in `foot_skating`): the body is in the air. Real
+    walking is near 0, running and jumping above; a foot cleanup that hid skating by lifting
+    both feet would raise it."""
+    f = np.asarray(joints, np.float64)[:, list(feet)]
+    try:
+        level = 0.0 if support is None else np.broadcast_to(np.asarray(support, np.float64),
+                                                             f.shape[:2])
+    except ValueError:
+        raise ValueError(f"airborne: support of shape {np.shape(support)} for {f.shape[0]} "
+                         f"frames x {f.shape[1]} foot joints; expected ({f.shape[0]}, "
+                         f"{f.shape[1]}), one height or None") from None
+    if len(f) == 0:
+        return 0.0
+    return float(((f[..., 2] - sole_offset - level) >= height).all(axis=1).mean())

@@ -72,6 +72,10 @@ FACE_JOINTS = (JOINT_INDEX["r_hip"], JOINT_INDEX["l_hip"],
 FOOT_LEFT = (JOINT_INDEX["l_ankle"], JOINT_INDEX["l_foot"])
 FOOT_RIGHT = (JOINT_INDEX["r_ankle"], JOINT_INDEX["r_foot"])
 FEET = FOOT_LEFT + FOOT_RIGHT
+#: (hip, knee, ankle, toe base) of each leg, left then right (the foot cleanup's IK chains)
+LEGS: tuple[tuple[int, int, int, int], ...] = tuple(
+    tuple(JOINT_INDEX[f"{side}_{name}"] for name in ("hip", "knee", "ankle", "foot"))
+    for side in ("l", "r"))
 
 # Joints with several children get a full orientation from two bones in inverse kinematics:
 # joint -> (primary child, left child, right child); the across vector runs right -> left.

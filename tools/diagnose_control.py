@@ -10,8 +10,9 @@ frame, control rows in the asked frame, as `msq.tasks.control` measures them):
 - how the path becomes fixed tokens: control with heading travel / none / the real facing;
 - what the transformer does with fixed tokens: the real motion's scale-1 (and scale 1-2) tokens
   fixed, the rest generated;
-- the sampler: best of 8 draws by the tokens' own error, and 3 redraw rounds of the frames
-  more than 10 cm off.
+- the sampler: best of 8 draws by the tokens' own error, 3 redraw rounds of the frames more
+  than 10 cm off, and a second pass whose scale-1 tokens are the tokenizer's encoding of the
+  first pass's output with the asked ground path written back.
 """
 
 from __future__ import annotations
@@ -119,6 +120,21 @@ def main(argv: list[str] | None = None) -> None:
                           redraw_frames=off_path, redraw_rounds=3)[0]
         add("control travel, 3 redraw rounds of frames > 10 cm off",
             m.meta["generated_pelvis_error_cm"])
+        # two passes: the first output with the asked ground path written back, re-encoded;
+        # its scale-1 tokens fixed (a path the tokenizer itself wrote), the rest drawn again
+        first = control_batch(gen, traj, text, seed=i, root="generated", cfg_scale=args.cfg)[0]
+        back = decode_features(gen, [torch.as_tensor(x)[None] for x in first.meta["ids"]],
+                               [frames])[0].numpy()
+        back[:, list(rep.integrated_channels)] = tf[:, list(rep.integrated_channels)]
+        again = encode_ids(gen, back)
+        mask = [torch.zeros_like(x, dtype=torch.bool) for x in again]
+        mask[0] = again[0] >= 0
+        ids = sample(gen.transformer, cond, counts, 5, cfg_scale=args.cfg, seed=i + 1,
+                     fixed_ids=again, fixed_mask=mask)
+        second = rep.decode(decode_features(gen, [x.cpu() for x in ids], [frames])[0].numpy())
+        second = rotate_z(second, -yaw) + origin
+        add("control travel, then scale 1 of its written-back output fixed and the rest redrawn",
+            np.linalg.norm(second[:, 0] - traj, axis=1).mean() * 100)  # 3-D, as control reports
     mach = machine_info()
     n = len(next(iter(rows.values())))
     print(f"command: python tools/diagnose_control.py {shlex.join(argv or sys.argv[1:])}")

@@ -142,16 +142,20 @@ def t2m_section(gen, ev, held: HeldOut, cfg: TasksEvalConfig) -> dict[str, Any]:
 def cleanup_figures(joints: list[np.ndarray], fps: float) -> dict[str, float]:
     """Foot skating ratio of motions `(T_i, 22, 3)` measured on the joints as they are
     (`skating_joints`) and after the foot contact cleanup (`msq.foot_cleanup`,
-    configs/cleanup/feet.yaml), and the mean joint change it cost (mm). Both ratios read the
+    configs/cleanup/feet.yaml), the mean joint change it cost (mm), and the share of frames
+    with both feet off the ground before and after (`msq.metrics.airborne`). Both ratios read the
     same joints in the same frame; the table's "Foot skating" column reads the motions
     re-encoded as h3d263, which puts the lowest foot on the floor first, so it differs."""
     from msq.foot_cleanup import clean_feet, cleanup_config
 
     cfg = cleanup_config()
     reports = [clean_feet(j, fps, config=cfg)[1] for j in joints]
-    return {"skating_joints": float(np.mean([r.skating_before["ratio"] for r in reports])),
-            "skating_cleaned": float(np.mean([r.skating_after["ratio"] for r in reports])),
-            "cleanup_change_mm": float(np.mean([r.mean_change_mm for r in reports]))}
+    figures = {"skating_joints": [r.skating_before["ratio"] for r in reports],
+               "skating_cleaned": [r.skating_after["ratio"] for r in reports],
+               "cleanup_change_mm": [r.mean_change_mm for r in reports],
+               "airborne_joints": [r.airborne[0] for r in reports],
+               "airborne_cleaned": [r.airborne[1] for r in reports]}
+    return {k: float(np.mean(v)) for k, v in figures.items()}
 
 
 def _score_outputs(ev, joints: list[np.ndarray], texts: list[str], held: HeldOut,

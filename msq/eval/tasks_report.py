@@ -51,11 +51,15 @@ def _table(header: list[str], rows: list[list[str]]) -> list[str]:
 
 R_KEYS = (("top1", 3), ("top2", 3), ("top3", 3))
 # the foot contact cleanup (msq.foot_cleanup) on the same outputs: skating after, pose cost
-CLEAN_KEYS = (("skating_joints", 3), ("skating_cleaned", 3), ("cleanup_change_mm", 1))
-CLEAN_HEAD = ("Skating, joints ↓", "After cleanup ↓", "Cleanup change (mm)")
+CLEAN_KEYS = (("skating_joints", 3), ("skating_cleaned", 3), ("cleanup_change_mm", 1),
+              ("airborne_joints", 3), ("airborne_cleaned", 3))
+CLEAN_HEAD = ("Skating, joints ↓", "After cleanup ↓", "Cleanup change (mm)", "Airborne",
+              "Airborne, cleaned")
 CLEAN_NOTE = (" Skating, joints: the ratio on the output joints as they are; after cleanup: "
               "the same joints after msq.foot_cleanup (configs/cleanup/feet.yaml); cleanup "
-              "change: the mean joint displacement it cost. \"Foot skating\" reads the "
+              "change: the mean joint displacement it cost; airborne: the share of frames with "
+              "no foot joint within 5 cm of the floor, before and after (the cleanup lifts "
+              "dragged swing feet, never both). \"Foot skating\" reads the "
               "outputs re-encoded as h3d263 (lowest foot put on the floor), as before.")
 
 

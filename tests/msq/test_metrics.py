@@ -6,7 +6,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from msq.metrics import FootSkating, foot_skating, mpjpe
+from msq.metrics import FootSkating, airborne, foot_skating, mpjpe
 from msq.skeleton import FEET, JOINT_INDEX
 
 TOES = (JOINT_INDEX["l_foot"], JOINT_INDEX["r_foot"])
@@ -165,3 +165,14 @@ def test_bad_input_is_named() -> None:
         foot_skating(np.zeros((10, 5, 3)), 20.0)
     with pytest.raises(ValueError, match="fps must be > 0"):
         foot_skating(np.zeros((10, 22, 3)), 0.0)
+
+
+def test_airborne_counts_frames_with_no_foot_down() -> None:
+    joints = np.zeros((10, 22, 3))
+    joints[:, :, 2] = 0.5
+    joints[:, list(FEET), 2] = 0.01
+    joints[3:6, list(FEET), 2] = 0.2            # a jump: three frames with every foot up
+    joints[7, FEET[0], 2] = 0.3                 # one foot up is not airborne
+    assert airborne(joints) == pytest.approx(0.3)
+    assert airborne(joints, support=0.2) == pytest.approx(0.0)   # on a 0.2 m step: all down
+    assert airborne(joints, sole_offset=-0.05) == pytest.approx(1.0)
