@@ -6,7 +6,7 @@ body never leaves the ground where it stood on it."""
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING
+from typing import Protocol
 
 import numpy as np
 from scipy.ndimage import maximum_filter1d, uniform_filter1d
@@ -14,15 +14,23 @@ from scipy.ndimage import maximum_filter1d, uniform_filter1d
 from msq.leg_ik import two_bone_ik
 from msq.skeleton import FEET, LEGS
 
-if TYPE_CHECKING:
-    from msq.foot_cleanup import FootCleanupConfig
+
+class LiftSettings(Protocol):
+    """What the lift reads of `msq.foot_cleanup.FootCleanupConfig` (kept structural, so this
+    module does not import the cleanup that imports it)."""
+
+    height: float
+    lift_speed: float
+    clearance: float
+    lift_s: float
+    sole_offset: float
 
 
-def _lift_width(cfg: FootCleanupConfig, fps: float) -> int:
+def _lift_width(cfg: LiftSettings, fps: float) -> int:
     return max(1, int(round(cfg.lift_s * fps)))
 
 
-def swing_need(feet: np.ndarray, level: np.ndarray, fps: float, cfg: FootCleanupConfig
+def swing_need(feet: np.ndarray, level: np.ndarray, fps: float, cfg: LiftSettings
                ) -> tuple[np.ndarray, np.ndarray]:
     """How far one foot must rise `(T,)` to stop moving while low, and its horizontal speed
     `(T,)` (the faster of its joints, m/s): `feet` `(T, 2, 3)` its ankle and toe base after
@@ -54,7 +62,7 @@ def smooth_lift(need: np.ndarray, width: int) -> np.ndarray:
     return lift
 
 
-def swing_lifts(out: np.ndarray, level: np.ndarray, fps: float, cfg: FootCleanupConfig
+def swing_lifts(out: np.ndarray, level: np.ndarray, fps: float, cfg: LiftSettings
                 ) -> np.ndarray:
     """The lift `(2, T)` of each leg (`LEGS`) of pinned joints `out` `(T, 22, 3)` over support
     `level` `(T, 4)` (`msq.skeleton.FEET` order). Lifting changes no horizontal position, so a
