@@ -54,8 +54,6 @@ from msq.skeleton import FEET, LEGS
 if TYPE_CHECKING:
     from msq.motion import Motion
 
-#: (hip, knee, ankle, toe base) of each leg, left then right
-
 
 @dataclass
 class FootCleanupConfig:
@@ -109,7 +107,7 @@ class FootCleanupReport:
     lifted_frames: list[int] = field(default_factory=lambda: [0, 0])  # per leg (left, right)
     max_lift_mm: float = 0.0
     airborne: list[float] = field(default_factory=lambda: [0.0, 0.0])  # msq.metrics.airborne
-    kept_source: bool = False            # the cleanup would have raised the ratio: not applied
+    kept_source: bool = False            # it would have raised the ratio or airborne: unapplied
 
     @property
     def changed(self) -> bool:
@@ -277,7 +275,9 @@ def _skating(joints: np.ndarray, fps: float, support: np.ndarray | None, cfg: Fo
 
 
 def _checked(joints: np.ndarray, fps: float, support: np.ndarray | None
-             ) -> tuple[np.ndarray, np.ndarray | None]:
+             ) -> tuple[np.ndarray, np.ndarray]:
+    """The joints as float64 and the support as `(T, 4)` heights (zeros for None), or a
+    ValueError that names what is wrong."""
     joints = np.asarray(joints, np.float64)
     if joints.ndim != 3 or joints.shape[1:] != (22, 3):
         raise ValueError(f"foot cleanup: joints must be (T, 22, 3) (msq.skeleton's joints, "
@@ -299,7 +299,7 @@ def _checked(joints: np.ndarray, fps: float, support: np.ndarray | None
                              "or None") from None
         if not np.isfinite(support).all():
             raise ValueError("foot cleanup: support heights contain NaN or inf")
-    return joints, support
+    return joints, np.zeros((len(joints), len(FEET))) if support is None else support
 
 
 def clean_feet(joints: np.ndarray, fps: float, support: np.ndarray | None = None,
@@ -320,10 +320,9 @@ def clean_feet(joints: np.ndarray, fps: float, support: np.ndarray | None = None
     for leg in LEGS:
         short, cut = _pin_leg(joints, out, leg, contact, fps, cfg)
         unreached, pins = unreached + short, pins + cut
-    level = np.zeros((len(out), len(FEET))) if support is None else support
     lifted, max_lift = [0, 0], 0.0
     if cfg.lift and contact.any():
-        for side, (leg, lift) in enumerate(zip(LEGS, swing_lifts(out, level, fps, cfg),
+        for side, (leg, lift) in enumerate(zip(LEGS, swing_lifts(out, support, fps, cfg),
                                                strict=True)):
             if lift.any():
                 lift_leg(out, leg, lift)
@@ -340,16 +339,17 @@ def clean_feet(joints: np.ndarray, fps: float, support: np.ndarray | None = None
         note = (f"the cleanup would have changed the skating ratio {before['ratio']:.3f} -> "
                 f"{after['ratio']:.3f} and the airborne share {air_before:.3f} -> "
                 f"{air_after:.3f}: unchanged")
-        out, after, air_after = source.copy(), before, air_before
-        unreached, pins, lifted, max_lift, shift = 0, [0] * len(FEET), [0, 0], 0.0, 0 * shift
+        return source.copy(), FootCleanupReport(
+            contact_frames=planted, contacts=[0] * len(FEET), unreached=0, mean_change_mm=0.0,
+            max_change_mm=0.0, skating_before=before, skating_after=before, note=note,
+            kept_source=True, airborne=[air_before, air_before])
     change = np.linalg.norm(out - source, axis=-1) * 1000.0
-    report = FootCleanupReport(
+    return out, FootCleanupReport(
         contact_frames=planted, contacts=pins, unreached=unreached,
         mean_change_mm=float(change.mean()), max_change_mm=float(change.max()),
         skating_before=before, skating_after=after, note=note,
         root_shift_m=float(np.linalg.norm(shift, axis=-1).max()), lifted_frames=lifted,
-        max_lift_mm=max_lift * 1000.0, kept_source=kept, airborne=[air_before, air_after])
-    return out, report
+        max_lift_mm=max_lift * 1000.0, airborne=[air_before, air_after])
 
 
 def clean_motion(motion: Motion, support: np.ndarray | None = None,

@@ -30,16 +30,16 @@ def _lift_width(cfg: LiftSettings, fps: float) -> int:
     return max(1, int(round(cfg.lift_s * fps)))
 
 
-def swing_need(feet: np.ndarray, level: np.ndarray, fps: float, cfg: LiftSettings
+def swing_need(above: np.ndarray, xy: np.ndarray, fps: float, cfg: LiftSettings
                ) -> tuple[np.ndarray, np.ndarray]:
     """How far one foot must rise `(T,)` to stop moving while low, and its horizontal speed
-    `(T,)` (the faster of its joints, m/s): `feet` `(T, 2, 3)` its ankle and toe base after
-    pinning, `level` `(T, 2)` the support under them. A step (t, t + 1) in which a joint is low
-    (below `height`) at both ends and moves faster than `lift_speed` is a swing dragged along
-    the ground: both of its frames need the sole at `height + clearance`."""
-    above = feet[..., 2] - cfg.sole_offset - level                            # (T, 2)
+    `(T,)` (the faster of its joints, m/s): `above` `(T, 2)` the sole heights of its ankle and
+    toe base over their support after pinning, `xy` `(T, 2, 2)` their ground positions. A step
+    (t, t + 1) in which a joint is low (below `height`) at both ends and moves faster than
+    `lift_speed` is a swing dragged along the ground: both of its frames need the sole at
+    `height + clearance`."""
     low = above < cfg.height
-    step = np.linalg.norm(np.diff(feet[..., :2], axis=0), axis=-1) * fps      # (T-1, 2)
+    step = np.linalg.norm(np.diff(xy, axis=0), axis=-1) * fps                 # (T-1, 2)
     moving = low[1:] & low[:-1] & (step > cfg.lift_speed)
     marked = np.zeros_like(low)
     marked[1:] |= moving
@@ -72,13 +72,12 @@ def swing_lifts(out: np.ndarray, level: np.ndarray, fps: float, cfg: LiftSetting
     lift is taken off there (smoothly), and it still skates (`lock_root` is the fix for a
     body that slides)."""
     width = _lift_width(cfg, fps)
-    cols = [[FEET.index(leg[2]), FEET.index(leg[3])] for leg in LEGS]
-    feet = [out[:, list(leg[2:])] for leg in LEGS]
-    needs, speeds = zip(*(swing_need(f, level[:, c], fps, cfg) for f, c in
-                          zip(feet, cols, strict=True)), strict=True)
-    above = [(f[..., 2] - cfg.sole_offset - level[:, c]).min(axis=1)
-             for f, c in zip(feet, cols, strict=True)]                         # (T,) per leg
-    down = [a < cfg.height for a in above]  # the legs on the ground before the lift
+    feet = [out[:, list(leg[2:])] for leg in LEGS]                          # (T, 2, 3) per leg
+    soles = [f[..., 2] - cfg.sole_offset - level[:, [FEET.index(j) for j in leg[2:]]]
+             for f, leg in zip(feet, LEGS, strict=True)]                       # (T, 2) per leg
+    needs, speeds = zip(*(swing_need(a, f[..., :2], fps, cfg) for a, f in
+                          zip(soles, feet, strict=True)), strict=True)
+    down = [a.min(axis=1) < cfg.height for a in soles]  # the legs on the ground before the lift
     lifts = [smooth_lift(n, width) for n in needs]
     for _ in range(6):
         kept = [d & (lift <= 0.0) for d, lift in zip(down, lifts, strict=True)]

@@ -38,11 +38,6 @@ def facing(joints: np.ndarray) -> np.ndarray:
     return np.arctan2(-hip[..., 1], -hip[..., 0])
 
 
-def wrap_angle(angle: np.ndarray | float) -> np.ndarray:
-    """Angles (rad) wrapped into [-pi, pi)."""
-    return (np.asarray(angle) + np.pi) % (2 * np.pi) - np.pi
-
-
 def length_mask(lengths: Sequence[int] | np.ndarray, frames: int) -> np.ndarray:
     """`(N,)` real frame counts -> `(N, frames)` bool, True on real frames."""
     return np.arange(frames)[None, :] < np.asarray(lengths).reshape(-1)[:, None]

@@ -1,5 +1,7 @@
 """Quaternion and 6-D rotation math on numpy arrays, vectorised over any leading shape.
 
+Also the two yaw helpers every task shares: `wrap_angle` and `rotate_z`.
+
 Quaternions are `(..., 4)` in (w, x, y, z) order, unit norm, acting on column vectors. Euler angle
 conversions live in scipy (`scipy.spatial.transform.Rotation`); these are the few operations the
 motion code needs in bulk, where scipy's flat API would force reshapes on every call.
@@ -116,3 +118,20 @@ def frame_from_vectors(primary: np.ndarray, secondary: np.ndarray) -> np.ndarray
     e1 = s / np.linalg.norm(s, axis=-1, keepdims=True)
     e3 = np.cross(e1, e2)
     return np.stack([e1, e2, e3], axis=-1)
+
+
+def wrap_angle(angle: np.ndarray | float) -> np.ndarray:
+    """Angles (rad) wrapped into [-pi, pi)."""
+    return (np.asarray(angle) + np.pi) % (2 * np.pi) - np.pi
+
+
+def rotate_z(points: np.ndarray, yaw: float | np.ndarray) -> np.ndarray:
+    """Points `(..., 3)` rotated by `yaw` radians about +z: one angle, or one per leading index
+    (e.g. `(T,)` angles for `(T, J, 3)` points, frame by frame)."""
+    yaw = np.asarray(yaw, dtype=np.float64)
+    yaw = yaw.reshape(yaw.shape + (1,) * (np.ndim(points) - 1 - yaw.ndim))
+    c, s = np.cos(yaw), np.sin(yaw)
+    out = np.array(points, dtype=np.float64, copy=True)
+    out[..., 0] = c * points[..., 0] - s * points[..., 1]
+    out[..., 1] = s * points[..., 0] + c * points[..., 1]
+    return out

@@ -48,6 +48,7 @@ def main(argv: list[str] | None = None) -> None:
     from msq.eval.heldout import load_heldout
     from msq.eval.tasks_report import machine_info
     from msq.metrics import facing
+    from msq.rotation import rotate_z
     from msq.sampling import sample
     from msq.tasks.common import (
         decode_features,
@@ -56,12 +57,7 @@ def main(argv: list[str] | None = None) -> None:
         text_condition,
         token_counts,
     )
-    from msq.tasks.control import (
-        canonical_transform,
-        control_batch,
-        rotate_z,
-        trajectory_features,
-    )
+    from msq.tasks.control import canonical_transform, control_batch, trajectory_features
     from msq.transformer_io import load_generator
 
     torch.set_num_threads(args.threads)

@@ -9,7 +9,8 @@ Held out (never written for training): BVH 131_02 and 19_14 (the tokenizers' exi
 test) and one ASF/AMC take per subject, 01_05 (playground), 02_04 (subject 02's activities),
 03_03 (uneven terrain). `measure` cuts each held-out take into 120-frame windows at 20 fps
 (stride 60) and prints, per take and overall, the root-aligned MPJPE (mm) of the tokenizer's
-round trip (`msq.train.evaluate`'s definition: joints decoded from the window's own tokens).
+round trip (`msq.train.evaluate.reconstruct_motion`: joints decoded from the window's own
+tokens).
 """
 
 from __future__ import annotations
@@ -29,12 +30,11 @@ WINDOW, STRIDE = 120, 60
 
 def takes(root: Path) -> dict[str, object]:
     """{name: Motion} of every take (BVH at the rate msq.train.data knows, ASF/AMC at 120)."""
-    from msq.io import load_asf_amc, load_bvh
-    from msq.train.data import CMU_TRUE_FPS
+    from msq.io import load_asf_amc
+    from msq.train.data import load_cmu
 
-    out = {}
-    for p in sorted(root.glob("*.bvh")):
-        out[p.stem] = load_bvh(p, fps=CMU_TRUE_FPS.get(p.stem))
+    names = [p.stem for p in sorted(root.glob("*.bvh"))]
+    out = dict(zip(names, load_cmu(root, names), strict=True))
     for sub in sorted((root / "asfamc").iterdir()):
         asf = sub / f"{sub.name}.asf"
         for amc in sorted(sub.glob("*.amc")):
@@ -75,8 +75,9 @@ def write(root: Path, out: Path) -> None:
 def measure(root: Path, checkpoints: list[str]) -> None:
     import torch
 
-    from msq.metrics import mpjpe
+    from msq.motion import Motion
     from msq.tokenizer import MSQTokenizer
+    from msq.train.evaluate import reconstruct_motion
 
     torch.set_num_threads(2)
     toks = {c: MSQTokenizer.from_pretrained(c) for c in checkpoints}  # a bad path fails first
@@ -89,16 +90,9 @@ def measure(root: Path, checkpoints: list[str]) -> None:
         starts = range(0, max(len(m.joints) - WINDOW, 0) + 1, STRIDE)
         row = []
         for c, tok in toks.items():
-            rep = tok.representation
-            errs = []
-            for s in starts:
-                j = m.joints[s:s + WINDOW]
-                f = rep.encode(j)
-                with torch.no_grad():
-                    rec = tok.decode(tok.encode(torch.as_tensor(f)[None]),
-                                     lengths=[len(f)])[0, :len(f)].numpy()
-                ref = rep.decode(f)
-                errs.append(mpjpe(rep.decode(rec), ref, root_aligned=True))
+            with torch.no_grad():
+                errs = [reconstruct_motion(tok, Motion(m.joints[s:s + WINDOW], 20.0))[2][
+                    "mpjpe_root_mm"] for s in starts]
             pooled[c] += errs
             row.append(f"{np.mean(errs):.1f}")
         print(f"| {name} | {len(starts)} | " + " | ".join(row) + " |")

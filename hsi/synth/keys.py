@@ -14,6 +14,8 @@ from collections.abc import Sequence
 
 import numpy as np
 
+from msq.rotation import wrap_angle
+
 
 def smoothstep(s: np.ndarray) -> np.ndarray:
     """Quintic smoothstep of `s` (any shape), clamped to [0, 1]."""
@@ -57,4 +59,4 @@ def times(duration: float, fps: float) -> np.ndarray:
 
 def unwrap_to(angle: float, reference: float) -> float:
     """`angle` plus a multiple of 2 pi, as close as possible to `reference` (shortest turn)."""
-    return float(reference + (angle - reference + np.pi) % (2 * np.pi) - np.pi)
+    return float(reference + wrap_angle(angle - reference))

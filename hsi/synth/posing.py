@@ -30,6 +30,7 @@ from hsi.synth.parametric_body import (
 )
 from hsi.synth.supports import Support, from_corners
 from msq.motion import Motion
+from msq.rotation import wrap_angle
 
 KNEE_FIT = math.radians(11.0)  # least knee bend of a planted leg (a leg never locks straight)
 KNEE_STAND = math.radians(16.0)  # knee bend of a relaxed stand before sitting down
@@ -162,7 +163,7 @@ def step_turn(shape: BodyShape, rng: np.random.Generator, fps: float, *, ankles0
     span = 1.0 / n_steps
     fy0 = np.full(2, yaw0) if foot_yaw0 is None else np.asarray(foot_yaw0, float)
     fy1 = np.full(2, yaw1) if foot_yaw1 is None else np.asarray(foot_yaw1, float)
-    fy1 = fy0 + (fy1 - fy0 - turn + np.pi) % (2 * np.pi) - np.pi + turn  # turn with the body
+    fy1 = fy0 + wrap_angle(fy1 - fy0 - turn) + turn  # turn with the body
     feet = np.repeat(ankles0[None], len(t), axis=0).copy()
     foot_yaw = np.repeat(fy0[None], len(t), axis=0).copy()
     lift = float(rng.uniform(0.06, 0.09)) if lift is None else lift

@@ -26,7 +26,8 @@ from __future__ import annotations
 import numpy as np
 from scipy.ndimage import uniform_filter1d
 
-from msq.metrics import facing, wrap_angle
+from msq.metrics import facing
+from msq.rotation import wrap_angle
 from msq.skeleton import FEET, JOINT_INDEX
 
 SMOOTH_S = 0.5       # s; window that removes the step's sway from the pelvis path and heading

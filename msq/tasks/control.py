@@ -50,7 +50,7 @@ import torch
 from msq.axes import zup_to_yup
 from msq.motion import Motion
 from msq.representation.h3d263 import root_channels
-from msq.rotation import qrot, qyaw
+from msq.rotation import qrot, qyaw, rotate_z, wrap_angle
 from msq.sampling import sample
 from msq.tasks.common import (
     FrameHook,
@@ -153,18 +153,6 @@ def canonical_transform(traj: np.ndarray, heading: str | np.ndarray = "travel"
     return origin, float(np.pi / 2 - np.arctan2(dy, dx))
 
 
-def rotate_z(points: np.ndarray, yaw: float | np.ndarray) -> np.ndarray:
-    """Points `(..., 3)` rotated by `yaw` radians about +z: one angle, or one per leading index
-    (e.g. `(T,)` angles for `(T, J, 3)` points, frame by frame)."""
-    yaw = np.asarray(yaw, dtype=np.float64)
-    yaw = yaw.reshape(yaw.shape + (1,) * (np.ndim(points) - 1 - yaw.ndim))
-    c, s = np.cos(yaw), np.sin(yaw)
-    out = np.array(points, dtype=np.float64, copy=True)
-    out[..., 0] = c * points[..., 0] - s * points[..., 1]
-    out[..., 1] = s * points[..., 0] + c * points[..., 1]
-    return out
-
-
 def travel_facing(p_yup: np.ndarray, fps: float) -> np.ndarray:
     """Canonical y-up pelvis points `(N, 3)` -> facing quaternions `(N, 4)` (world -> facing, as
     h3d263's `facing_quat`) that turn +z onto the direction of travel. Frame 0 faces +z (the
@@ -176,7 +164,7 @@ def travel_facing(p_yup: np.ndarray, fps: float) -> np.ndarray:
     full, cur = np.zeros(len(p_yup)), 0.0
     for i in range(len(step)):
         if moving[i]:  # the equivalent of the new direction nearest the current one (unwrap)
-            cur += (direction[i] - cur + np.pi) % (2 * np.pi) - np.pi
+            cur += wrap_angle(direction[i] - cur)
         full[i + 1] = cur
     k = min(HEADING_SMOOTH_FRAMES, len(full))
     if k > 1:

@@ -27,7 +27,7 @@ root and heading, seams blended). `meta["tokens_kept_error_mm"]` keeps the token
 from __future__ import annotations
 
 from collections.abc import Sequence
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 import torch
@@ -100,12 +100,24 @@ def temporal_fixed_mask(kept: np.ndarray, counts: Sequence[int], downsample: int
     return out
 
 
-def spatial_fixed_scales(gen: Generator, mode: str) -> tuple[list[int], tuple[int, ...]]:
-    """(0-based scales kept whole, joints kept) for a spatial mode."""
+def spatial_kept_joints(mode: str) -> tuple[int, ...]:
+    """The joints a spatial mode keeps (every joint outside the region it regenerates)."""
     if mode not in SPATIAL:
         raise TaskError(f"mode={mode!r}: spatial modes are {list(SPATIAL)}")
     regen = set(UPPER_BODY if mode == "upper" else BODY_PARTS["legs"])
-    kept_joints = tuple(j for j in range(NUM_JOINTS) if j not in regen)
+    return tuple(j for j in range(NUM_JOINTS) if j not in regen)
+
+
+def kept_part(mode: str, frames: int, keep: float | None = None) -> tuple[Any, Any]:
+    """(frame index, joint index) of the part `mode` keeps in a motion of `frames` frames."""
+    if mode in TEMPORAL:
+        return kept_frames(frames, mode, DEFAULT_KEEP if keep is None else keep), slice(None)
+    return slice(None), list(spatial_kept_joints(mode))
+
+
+def spatial_fixed_scales(gen: Generator, mode: str) -> tuple[list[int], tuple[int, ...]]:
+    """(0-based scales kept whole, joints kept) for a spatial mode."""
+    kept_joints = spatial_kept_joints(mode)
     scales = [s for s, sc in enumerate(gen.tokenizer.preset)
               if set(sc.joints) <= set(kept_joints)]
     return scales, kept_joints
@@ -176,7 +188,7 @@ def inpaint(gen: Generator, motion: Motion, mode: str, *, text: str | None = Non
     ids = [i.cpu() for i in ids]
     decoded = rep.decode(decode_features(gen, ids, [frames])[0].numpy())
     ref = rep.decode(feats)
-    pick = (kept, slice(None)) if mode in TEMPORAL else (slice(None), list(kept_joints))
+    pick = kept_part(mode, frames, keep)
 
     def kept_error(joints: np.ndarray) -> tuple[float, float]:
         return (mpjpe(_root_relative(joints)[pick[0]][:, pick[1]],
@@ -205,13 +217,8 @@ def kept_part_change(before: Motion, after: Motion, mode: str, keep: float | Non
                      ) -> float:
     """Mean joint displacement (mm) over the part `mode` keeps between two versions of an
     inpainted motion (e.g. before and after the foot cleanup)."""
-    a, b = before.joints, after.joints
-    if mode in TEMPORAL:
-        rows = kept_frames(len(a), mode, DEFAULT_KEEP if keep is None else keep)
-        return float(np.linalg.norm(a[rows] - b[rows], axis=-1).mean() * 1000.0)
-    regen = set(UPPER_BODY if mode == "upper" else BODY_PARTS["legs"])
-    cols = [j for j in range(NUM_JOINTS) if j not in regen]
-    return float(np.linalg.norm(a[:, cols] - b[:, cols], axis=-1).mean() * 1000.0)
+    rows, cols = kept_part(mode, before.num_frames, keep)
+    return mpjpe(before.joints[rows][:, cols], after.joints[rows][:, cols])
 
 
 def reharmonise(gen: Generator, ids: Sequence[Tensor], regenerate: Sequence[Tensor], *,

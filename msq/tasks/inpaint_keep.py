@@ -26,8 +26,8 @@ from collections.abc import Sequence
 import numpy as np
 
 from msq.foot_cleanup import runs
-from msq.metrics import facing, wrap_angle
-from msq.tasks.control import rotate_z
+from msq.metrics import facing
+from msq.rotation import rotate_z, wrap_angle
 
 
 def _anchor(gen: np.ndarray, src: np.ndarray, a: int, b: int) -> np.ndarray:

@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from msq.metrics import facing, heading_frame
-from msq.tasks.control import rotate_z
+from msq.rotation import rotate_z
 from msq.tasks.inpaint import kept_frames
 from msq.tasks.inpaint_keep import keep_frames, keep_joints, seam_step
 
@@ -60,3 +60,22 @@ def test_kept_joints_are_the_source_and_the_rest_rides_on_its_pelvis(takes, kept
     rel_out = rotate_z(out - src[:, :1], -facing(src))[:, free]
     rel_gen = rotate_z(gen - gen[:, :1], -facing(gen))[:, free]
     np.testing.assert_allclose(rel_out, rel_gen, atol=1e-9)
+
+
+@pytest.mark.parametrize("mode", ["prefix", "suffix", "inbetween", "upper", "lower"])
+def test_kept_part_change_reads_the_kept_part_only(takes, mode):
+    """`kept_part_change` (what `msq inpaint cleanup=true` prints): a change of the regenerated
+    part costs nothing, a 1 cm move of the kept part costs 10 mm."""
+    from msq.motion import Motion
+    from msq.tasks.inpaint import kept_part, kept_part_change
+
+    src = Motion(takes[0].astype(np.float32), 20.0)
+    rows, cols = kept_part(mode, src.num_frames)
+    kept = np.zeros(src.joints.shape[:2], bool)
+    kept[rows, cols] = True
+    moved_rest = src.joints + np.where(kept[..., None], 0.0, 0.3).astype(np.float32)
+    moved_kept = src.joints + np.where(kept[..., None], [0.01, 0.0, 0.0], 0.0).astype(np.float32)
+    assert 0 < kept.mean() < 1
+    assert kept_part_change(src, src.copy(joints=moved_rest), mode) == pytest.approx(0.0)
+    assert kept_part_change(src, src.copy(joints=moved_kept), mode) == pytest.approx(10.0,
+                                                                                     abs=1e-3)

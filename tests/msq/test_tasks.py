@@ -9,9 +9,10 @@ import pytest
 import torch
 
 from msq.axes import zup_to_yup
+from msq.rotation import rotate_z
 from msq.tasks import TaskError, control, edit, generate, generate_ids, inpaint
 from msq.tasks.common import decode_features, encode_ids, motion_features, text_encoder
-from msq.tasks.control import canonical_transform, rotate_z, trajectory_features
+from msq.tasks.control import canonical_transform, trajectory_features
 from msq.tasks.inpaint import kept_frames, temporal_fixed_mask
 from msq.text import TextEncoderError
 from tests.msq.tasks_helpers import MAX_STEPS, tiny_generator, walk_motion
