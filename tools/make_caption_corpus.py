@@ -2,15 +2,20 @@
 
     python tools/make_caption_corpus.py --out outputs/captions/train --seeds 0:1200 --cmu
     python tools/make_caption_corpus.py --out outputs/captions/heldout --seeds 100000:100150
+    python tools/make_caption_corpus.py --out outputs/captions/train --seeds 0:1600 --mix everyday
 
-Each seed builds one compound programme with `hsi.synth.sequence.MotionSequence` (walks at a
-slow, normal or fast pace, idles, sit down / stand up on a chair, lie down / get up on a bed)
-and cuts `windows_per_seed` windows of 2.0-9.7 s from it (random lengths and places, so some
-overlap). A window is captioned from itself: the synthesis phases are clipped to the window,
-mapped to the caption vocabulary (`SYNTH_TO_CAPTION`) and handed to
+Each seed builds one compound programme with `hsi.synth.sequence.MotionSequence`: with `--mix
+classic` (the default, `seed_*` files) walks at a slow, normal or fast pace, idles, sit down /
+stand up on a chair, lie down / get up on a bed; with `--mix everyday` (`day_*` files)
+`hsi.synth.everyday.everyday_programme` (circles, arcs, walking backwards, side steps, turns on
+the spot, waving, raising the arms, pointing, clapping, punching, squats, picking up, jumps,
+sitting, lying). It cuts `windows_per_seed` windows of 2.0-9.7 s from it (random lengths and
+places, so some overlap). A window is captioned from itself: the synthesis phases are clipped
+to the window, mapped to the caption vocabulary (`SYNTH_TO_CAPTION`) and handed to
 `hsi.synth.language.describe_motion`, which measures steps, speed and direction on the window's
 own frames. Window edges only fall where the body is standing, walking or at rest seated or
-lying, never inside a sit-down or a stand-up, so a caption never names half a transition.
+lying, never inside a sit-down, a stand-up, a gesture, a jump or any other move on the spot, so
+a caption never names half a move.
 `text` is the canonical caption then 1-2 paraphrases (`hsi.synth.paraphrase`), one per line.
 
 With `--cmu` the real training takes (msq.train.train_tokenizer's `cmu_train`) are cut into windows
@@ -40,13 +45,15 @@ import numpy as np
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
-from make_motion_corpus import _support, parse_seeds  # noqa: E402
+from make_motion_corpus import parse_seeds  # noqa: E402
 
+from hsi.synth.everyday import PHASE_TO_CAPTION, everyday_programme  # noqa: E402
 from hsi.synth.language import describe_motion  # noqa: E402
 from hsi.synth.parametric_body import BodyShape  # noqa: E402
 from hsi.synth.paraphrase import paraphrases  # noqa: E402
 from hsi.synth.segments import Segment, trunk_tilt  # noqa: E402
 from hsi.synth.sequence import MotionSequence  # noqa: E402
+from hsi.synth.supports import free_support  # noqa: E402
 from msq.motion import Motion  # noqa: E402
 from msq_hsi.atomic import write_atomic  # noqa: E402
 from msq_hsi.paths import data_root  # noqa: E402
@@ -56,7 +63,8 @@ CMU_TRAIN = ("01_01", "131_01", "140_09", "74_12")  # as msq.train.train_tokeniz
 # synthesis phase -> caption segment ("turn" is a step-turn on the spot; "stand up" and "get up"
 # become the stand that describe_motion words from the state before it)
 SYNTH_TO_CAPTION = {"walk": "walk", "turn": "stand", "stand": "stand", "sit": "sit",
-                    "stand up": "stand", "lie": "lie", "get up": "stand"}
+                    "stand up": "stand", "lie": "lie", "get up": "stand", **PHASE_TO_CAPTION}
+PROGRAMMES = {"classic": "seed", "everyday": "day"}  # --mix -> window file prefix
 EDGE_OK = ("walk", "turn", "stand")  # phases a window may start or end in (plus sit/lie holds)
 
 
@@ -103,7 +111,7 @@ def synth_programme(seed: int, fps: float = 30.0) -> Motion:
             elif kind == "hold":
                 seq.hold(float(rng.uniform(0.8, 2.5)))
             else:
-                sup = _support(rng, here, kind)
+                sup = free_support(rng, here, kind)
                 seq.walk_to_support(sup, action=kind, speed=speed)
                 if kind == "sit":
                     seq.sit_down(sup, hold_s=float(rng.uniform(0.5, 3.0))).stand_up()
@@ -199,16 +207,18 @@ def caption_text(canonical: str, rng: np.random.Generator, cfg: CorpusConfig,
     return "\n".join([*lines, *(e for e in extra if e not in lines)])
 
 
-def seed_windows(seed: int, cfg: CorpusConfig) -> list[Motion]:
+def seed_windows(seed: int, cfg: CorpusConfig, mix: str = "classic") -> list[Motion]:
     """The captioned windows of one seed (module docstring); deterministic in `seed`."""
-    full = synth_programme(seed, cfg.fps)
+    full = (synth_programme(seed, cfg.fps) if mix == "classic"
+            else everyday_programme(seed, cfg.fps))
     rng = np.random.default_rng([seed, 1])  # its own stream: the programme's draws stay put
     out = []
     for k, (a, b) in enumerate(pick_windows(full, rng, cfg)):
         win = full.slice(a, b)
         segs = window_segments(full, a, b, cfg)
         canonical = describe_motion(win, segs)
-        meta = {"generator": "tools/make_caption_corpus.py", "seed": int(seed), "window": k,
+        meta = {"generator": "tools/make_caption_corpus.py", "programme": mix,
+                "seed": int(seed), "window": k,
                 "start": a, "stop": b, "source_frames": full.num_frames,
                 "segments": [[s.action, s.start, s.stop, s.target, s.hold and list(s.hold)]
                              for s in segs],
@@ -217,15 +227,15 @@ def seed_windows(seed: int, cfg: CorpusConfig) -> list[Motion]:
     return out
 
 
-def write_seed(args: tuple[int, str, CorpusConfig]) -> tuple[int, int]:
+def write_seed(args: tuple[int, str, CorpusConfig, str]) -> tuple[int, int]:
     """(windows written, windows skipped) for one seed; w0 is written last (resume marker)."""
-    seed, out, cfg = args
-    folder = Path(out)
-    if (folder / f"seed_{seed:06d}_w0.npz").exists():
+    seed, out, cfg, mix = args
+    folder, prefix = Path(out), PROGRAMMES[mix]
+    if (folder / f"{prefix}_{seed:06d}_w0.npz").exists():
         return 0, 1
-    wins = seed_windows(seed, cfg)
+    wins = seed_windows(seed, cfg, mix)
     for k in reversed(range(len(wins))):
-        wins[k].save(folder / f"seed_{seed:06d}_w{k}.npz")
+        wins[k].save(folder / f"{prefix}_{seed:06d}_w{k}.npz")
     return len(wins), 0
 
 
@@ -290,7 +300,7 @@ def summarize(folder: Path, cfg: CorpusConfig, seeds: range, extra: dict) -> dic
             unreadable.append(f"{path.name}: {err}"[:200])
             continue
         n_cmu += path.name.startswith("cmu_")
-        n_synth += path.name.startswith("seed_")
+        n_synth += path.name.startswith(tuple(f"{p}_" for p in PROGRAMMES.values()))
         lengths.append(int(math.floor((frames - 1) / fps * 20 + 1e-6)) + 1)
         caps = text.split("\n")
         canon[caps[0]] += 1
@@ -316,6 +326,10 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--workers", type=int, default=1)
     ap.add_argument("--windows", type=int, default=CorpusConfig.windows_per_seed,
                     help="windows per seed")
+    ap.add_argument("--mix", choices=sorted(PROGRAMMES), default="classic",
+                    help="programme: classic (walk, sit, lie, hold: the HUMANISE actions) or "
+                         "everyday (hsi.synth.everyday: circles, backwards, side steps, turns, "
+                         "gestures, crouches, jumps, ...)")
     ap.add_argument("--cmu", action="store_true", help="also cut windows of the real CMU takes")
     ap.add_argument("--cmu-dir", default=str(data_root() / "cmu"))
     ap.add_argument("--quiet", action="store_true", help="no progress bar")
@@ -331,7 +345,7 @@ def main(argv: list[str] | None = None) -> int:
     folder.mkdir(parents=True, exist_ok=True)
     from tqdm import tqdm
 
-    jobs = [(s, str(folder), cfg) for s in seeds]
+    jobs = [(s, str(folder), cfg, args.mix) for s in seeds]
     written = skipped = 0
     bar = tqdm(total=len(jobs), unit="seed", disable=args.quiet, dynamic_ncols=True)
     if args.workers == 1:

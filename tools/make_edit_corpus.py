@@ -31,10 +31,11 @@ import numpy as np
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
-from make_motion_corpus import _support, parse_seeds  # noqa: E402
+from make_motion_corpus import parse_seeds  # noqa: E402
 
 from hsi.synth import edits as E  # noqa: E402
 from hsi.synth.parametric_body import BodyShape  # noqa: E402
+from hsi.synth.supports import free_support  # noqa: E402
 from msq_hsi.atomic import atomic_path, write_atomic  # noqa: E402
 
 HELDOUT_START = 100000
@@ -73,9 +74,9 @@ def seed_triplet(seed: int, cfg: EditCorpusConfig) -> tuple[E.EditTriplet, str]:
     if action == "walk":
         synth, params = E.walk_recipe(walk_path(rng, cfg), shape, rng)
     elif action == "lie":
-        synth, params = E.lie_recipe(_support(rng, np.zeros(2), "lie"), shape, rng)
+        synth, params = E.lie_recipe(free_support(rng, np.zeros(2), "lie"), shape, rng)
     else:
-        synth, params = E.sit_recipe(_support(rng, np.zeros(2), "sit"), shape, rng, action)
+        synth, params = E.sit_recipe(free_support(rng, np.zeros(2), "sit"), shape, rng, action)
     return E.random_triplet(synth, params, action, rng), action
 
 

@@ -26,24 +26,9 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from hsi.synth.parametric_body import BodyShape  # noqa: E402
 from hsi.synth.sequence import MotionSequence  # noqa: E402
-from hsi.synth.supports import Support  # noqa: E402
+from hsi.synth.supports import free_support  # noqa: E402
 from hsi.synth.walk import synth_idle  # noqa: E402
 from msq.motion import Motion  # noqa: E402
-
-
-def _support(rng: np.random.Generator, here: np.ndarray, action: str) -> Support:
-    """A seat (0.38-0.55 m) or bed (0.4-0.6 m) 1.5-3 m from `here`, facing roughly back."""
-    ang = rng.uniform(-math.pi, math.pi)
-    centre = here + rng.uniform(1.5, 3.0) * np.array([math.cos(ang), math.sin(ang)])
-    yaw = ang + math.pi + rng.uniform(-0.6, 0.6)  # the facing looks back toward the start
-    v = np.array([math.cos(yaw), math.sin(yaw)])
-    u = np.array([v[1], -v[0]])
-    if action == "sit":
-        half = np.array([rng.uniform(0.2, 0.5), rng.uniform(0.2, 0.28)])
-        return Support(0, "chair", "sit", float(rng.uniform(0.38, 0.55)), centre,
-                       np.stack([u, v]), half)
-    half = np.array([rng.uniform(0.45, 0.8), rng.uniform(0.95, 1.05)])
-    return Support(1, "bed", "lie", float(rng.uniform(0.4, 0.6)), centre, np.stack([u, v]), half)
 
 
 def synth_motion(seed: int, fps: float = 30.0) -> Motion:
@@ -64,7 +49,7 @@ def synth_motion(seed: int, fps: float = 30.0) -> Motion:
             elif kind == "hold":
                 seq.hold(float(rng.uniform(0.5, 2.0)))
             else:
-                sup = _support(rng, here, str(kind))
+                sup = free_support(rng, here, str(kind))
                 seq.walk_to_support(sup, action=str(kind))
                 if kind == "sit":
                     seq.sit_down(sup, hold_s=float(rng.uniform(0.3, 2.0))).stand_up()

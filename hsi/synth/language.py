@@ -15,7 +15,9 @@ of steps (`count_steps`) or of hops (flights with both feet off the ground and b
 the direction of travel relative to the initial facing, a turn of more than 45 degrees, and a
 speed word (mean pelvis speed over the frames that move faster than 0.25 m/s, so pauses do not
 count: below 0.6 m/s "slowly", above 1.5 "quickly", above 2.2 m/s or mostly flights a run);
-walks separated by short stands are one walk; per sit-down and stand-up: "slowly" when the
+walks separated by short stands are one walk; a walk that turns more than 300 degrees walks
+"in a circle" (clockwise or counterclockwise); turns on the spot, side steps, gestures, crouches
+and jumps are worded by `hsi.synth.action_words`; per sit-down and stand-up: "slowly" when the
 pelvis takes more than 2.5 s from 10 % to 90 % of its travel, "quickly" under 0.8 s.
 """
 
@@ -28,8 +30,16 @@ from typing import Any
 
 import numpy as np
 
+from hsi.synth.action_words import ACTIONS, action_clause, number_word
 from hsi.synth.relations import RELATIONS, Reference, RelationConfig, noun_of, refer
-from hsi.synth.segments import Segment, count_steps, facing, segment_motion
+from hsi.synth.segments import (
+    Segment,
+    count_hops,
+    count_steps,
+    facing,
+    heading_turn,
+    segment_motion,
+)
 
 VERBS: dict[str, tuple[str, ...]] = {
     "walk": ("walk to {ref}", "go to {ref}", "walk over to {ref}", "approach {ref}",
@@ -54,10 +64,6 @@ PHRASES: dict[str, tuple[str, ...]] = {
                    "the {n} nearest the {a}"),
     "farthest from": ("the {n} farthest from the {a}", "the {n} furthest from the {a}"),
 }
-NUMBERS = ("no", "one", "two", "three", "four", "five", "six", "seven", "eight", "nine", "ten",
-           "eleven", "twelve", "thirteen", "fourteen", "fifteen", "sixteen", "seventeen",
-           "eighteen", "nineteen", "twenty")
-
 
 @dataclass(frozen=True)
 class Instruction:
@@ -125,10 +131,6 @@ def parse_reference(text: str, nouns: list[str], target_id: int = -1) -> Referen
 
 
 # -- captions of motions --------------------------------------------------------------------------
-def number_word(n: int) -> str:
-    return NUMBERS[n] if 0 <= n < len(NUMBERS) else f"{n}"
-
-
 def _article(label: str) -> str:
     return ("an " if label[:1] in "aeiou" else "a ") + label
 
@@ -142,16 +144,6 @@ def _transition_time(z: np.ndarray, fps: float) -> float:
     t10 = int(np.argmax(s >= 0.1))
     t90 = int(np.argmax(s >= 0.9))
     return max(t90 - t10, 0) / fps
-
-
-def count_hops(j: np.ndarray, fps: float, lift: float = 0.08, min_s: float = 0.08) -> int:
-    """Flight phases of joints `(T, 22, 3)`: runs of at least `min_s` s in which both feet (the
-    lower of ankle and toe, each) are more than `lift` m above their usual stance height (the
-    25th percentile: rigs differ in how high the foot joints sit)."""
-    feet = np.minimum(j[:, [7, 8], 2], j[:, [10, 11], 2])
-    up = (feet > np.percentile(feet, 25, axis=0) + lift).all(axis=1).astype(int)
-    edges = np.flatnonzero(np.diff(np.r_[0, up, 0]))
-    return int(sum(b - a >= min_s * fps for a, b in zip(edges[::2], edges[1::2], strict=True)))
 
 
 MOVING_SPEED = 0.25  # m/s of the pelvis: slower frames of a walk segment are pauses, not pace
@@ -181,13 +173,14 @@ def _walk_clause(j: np.ndarray, fps: float) -> str:
             words.insert(0, "slowly" if speed < 0.6 else "quickly")
         if steps:
             words.append(f"{number_word(steps)} step{'s' if steps != 1 else ''}")
+    turn = heading_turn(j)
+    if abs(turn) > 300:
+        words.append("in a circle " + ("counterclockwise" if turn > 0 else "clockwise"))
+        return " ".join(w for w in words if w)
     if np.linalg.norm(move) > 0.3:
         ang = math.degrees(math.atan2(f0[0] * move[1] - f0[1] * move[0], f0 @ move))
         words.append("forward" if abs(ang) <= 45 else "backward" if abs(ang) >= 135
                      else "to the left" if ang > 0 else "to the right")
-    f = facing(j)
-    turn = math.degrees(float(np.sum(np.arctan2(f[:-1, 0] * f[1:, 1] - f[:-1, 1] * f[1:, 0],
-                                                (f[:-1] * f[1:]).sum(1)))))
     clause = " ".join(w for w in words if w)
     if abs(turn) > 135:
         clause += " and turns around"
@@ -240,6 +233,8 @@ def describe_motion(motion: Any, action_segments: list[Segment] | None = None,
         elif seg.action == "lie":
             where = f" on {_article(obj)}" if obj else " on the floor"
             clauses.append(f"lies{where}" if prev is None else f"lies down{where}")
+        elif seg.action in ACTIONS and len(part) > 1:
+            clauses.append(action_clause(seg.action, part, fps))
         elif seg.action == "ground":
             clauses.append("sits up" if prev == "lie" else "sits on the floor" if prev is None
                            else "crouches down")

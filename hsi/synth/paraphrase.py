@@ -15,13 +15,20 @@ SUBJECTS = ("a person", "someone", "the person", "a human")
 PACE = {"slowly": ("slowly", "at a slow pace", "leisurely"),
         "quickly": ("quickly", "briskly", "at a fast pace")}
 DIRECTION = {"forward": ("forward", "ahead", "forwards"), "backward": ("backward", "backwards"),
+             "in a circle clockwise": ("in a circle clockwise", "in a clockwise circle",
+                                       "around in a circle clockwise", "in a circle"),
+             "in a circle counterclockwise": ("in a circle counterclockwise",
+                                              "in a counterclockwise circle",
+                                              "around in a circle", "in a loop"),
              "to the left": ("to the left", "leftward"), "to the right": ("to the right",
                                                                           "rightward")}
 TURN = {"left": ("turns left", "turns to the left"), "right": ("turns right",
                                                                "turns to the right"),
         "around": ("turns around", "turns back", "turns round")}
 _WALK = re.compile(r"(?:(slowly|quickly) )?(walks|runs)(?: (\w+) steps?)?"
-                   r"(?: (forward|backward|to the left|to the right))?(?: and turns (\w+))?")
+                   r"(?: (forward|backward|to the left|to the right"
+                   r"|in a circle (?:counter)?clockwise))?"
+                   r"(?: and turns (\w+))?")
 _FIXED = [  # (pattern, alternatives); \1.. are the pattern's groups
     (r"hops one time(?: and turns (\w+))?", ("hops once{t}", "jumps once{t}", "does one hop{t}")),
     (r"hops (\w+) times(?: and turns (\w+))?", ("hops {0} times{t}", "jumps {0} times{t}",
@@ -41,6 +48,47 @@ _FIXED = [  # (pattern, alternatives); \1.. are the pattern's groups
     (r"crouches down", ("crouches down", "squats down")),
     (r"sits on the floor", ("sits on the floor", "is seated on the floor")),
     (r"moves", ("moves", "moves around")),
+    # moves of a standing body (hsi.synth.action_words)
+    (r"turns around in place", ("turns around in place", "turns around on the spot",
+                                "turns to face the other way", "turns back around")),
+    (r"turns (left|right) in place", ("turns {0} in place", "turns to the {0} on the spot",
+                                      "pivots to the {0}")),
+    (r"steps sideways to the (left|right)", ("steps sideways to the {0}",
+                                             "sidesteps to the {0}", "shuffles to the {0}")),
+    (r"waves the (left|right) hand", ("waves the {0} hand", "waves with the {0} hand",
+                                      "waves hello with the {0} hand", "waves the {0} arm")),
+    (r"waves both hands over the head", ("waves both hands over the head",
+                                         "waves both arms above the head",
+                                         "waves with both hands up high")),
+    (r"raises both arms above the head", ("raises both arms above the head",
+                                          "lifts both arms up high", "puts both hands up",
+                                          "raises both hands over the head")),
+    (r"reaches up with the (left|right) hand", ("reaches up with the {0} hand",
+                                                "raises the {0} arm up high",
+                                                "stretches the {0} hand up")),
+    (r"points (forward|to the left|to the right) with the (left|right) hand",
+     ("points {0} with the {1} hand", "points {0} with the {1} arm",
+      "uses the {1} hand to point {0}")),
+    (r"claps (once|twice|\w+ times)", ("claps {0}", "claps the hands {0}",
+                                        "claps their hands {0}")),
+    (r"brings the hands together", ("brings the hands together", "puts the hands together")),
+    (r"throws (\w+) punches", ("throws {0} punches", "punches {0} times, alternating hands",
+                                "boxes, throwing {0} punches")),
+    (r"punches (once|twice|\w+ times) with the (left|right) fist",
+     ("punches {0} with the {1} fist", "punches forward {0} with the {1} hand",
+      "jabs {0} with the {1} fist")),
+    (r"picks something up from the floor", ("picks something up from the floor",
+                                            "picks up an object from the ground",
+                                            "lifts something off the floor")),
+    (r"bends down", ("bends down", "bends over", "leans down")),
+    (r"squats down", ("squats down", "crouches down", "does a squat")),
+    (r"stands back up", ("stands back up", "stands up again", "rises again")),
+    (r"jumps forward", ("jumps forward", "leaps forward", "jumps ahead")),
+    (r"jumps forward (once|twice|\w+ times)", ("jumps forward {0}", "leaps forward {0}",
+                                                "hops forward {0}")),
+    (r"jumps (once|twice|\w+ times) on the spot", ("jumps {0} on the spot",
+                                                    "jumps {0} in place",
+                                                    "jumps up and down {0}")),
 ]
 _PACE_WORD = {" slowly": (" slowly", " carefully and slowly"), " quickly": (" quickly",
                                                                            " rapidly")}
@@ -60,7 +108,7 @@ def split_clauses(caption: str) -> tuple[str, list[str]]:
     parts = parts[:-1] + parts[-1].split(" and ")
     clauses: list[str] = []
     for p in parts:  # "and turns left" belongs to the walk before it
-        if p.startswith("turns ") and clauses:
+        if p.startswith("turns ") and not p.endswith(" in place") and clauses:
             clauses[-1] += " and " + p
         else:
             clauses.append(p)

@@ -136,11 +136,13 @@ def stance_ankles(shape: BodyShape, xy: np.ndarray, yaw: float, width: float) ->
 def step_turn(shape: BodyShape, rng: np.random.Generator, fps: float, *, ankles0: np.ndarray,
               yaw0: float, ankles1: np.ndarray, yaw1: float, pelvis_z: float,
               foot_yaw0: np.ndarray | None = None, foot_yaw1: np.ndarray | None = None,
-              duration: float | None = None, lift: float | None = None) -> PoseTracks:
+              duration: float | None = None, lift: float | None = None,
+              lead: int | None = None) -> PoseTracks:
     """Standing tracks that turn the pelvis from yaw0 to yaw1 (as given: unwrap `yaw1` to pick
     the way round) and move the stance from `ankles0` `(2, 3)` to `ankles1` with 2 or 3
     alternating steps; each foot is planted exactly while it does not step. Feet point along
-    `foot_yaw0` / `foot_yaw1` `(2,)` (default the pelvis yaws). Arms hang (standing)."""
+    `foot_yaw0` / `foot_yaw1` `(2,)` (default the pelvis yaws). Arms hang (standing). `lead`
+    (0 left, 1 right) is the foot that steps first; default the one on the side of the turn."""
     turn = yaw1 - yaw0
     move = float(np.linalg.norm(ankles1.mean(0) - ankles0.mean(0)))
     if move > 0.8:
@@ -158,7 +160,7 @@ def step_turn(shape: BodyShape, rng: np.random.Generator, fps: float, *, ankles0
     pelvis[:, :2] = c0 + (c1 - c0) * w[:, None] + forward_of(yaw)[:, :2] * 0.01
     pelvis[:, 2] = pelvis_z
     # the foot on the side of the turn opens first; with 3 steps it also closes
-    first = 0 if turn > 0 else 1
+    first = (0 if turn > 0 else 1) if lead is None else int(lead)
     order = [first, 1 - first, first][:n_steps]
     span = 1.0 / n_steps
     fy0 = np.full(2, yaw0) if foot_yaw0 is None else np.asarray(foot_yaw0, float)

@@ -25,6 +25,7 @@ its flattest. A "sit" or "lie" clip ends with the hold and a "stand up" clip beg
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, replace
 from typing import Any
 
@@ -268,3 +269,21 @@ def count_steps(joints: np.ndarray, fps: float, *, swing_speed: float = 0.6,
                     >= min_stride:
                 steps += 1
     return steps
+
+
+def count_hops(j: np.ndarray, fps: float, lift: float = 0.08, min_s: float = 0.08) -> int:
+    """Flight phases of joints `(T, 22, 3)`: runs of at least `min_s` s in which both feet (the
+    lower of ankle and toe, each) are more than `lift` m above their usual stance height (the
+    25th percentile: rigs differ in how high the foot joints sit)."""
+    feet = np.minimum(j[:, [7, 8], 2], j[:, [10, 11], 2])
+    up = (feet > np.percentile(feet, 25, axis=0) + lift).all(axis=1).astype(int)
+    edges = np.flatnonzero(np.diff(np.r_[0, up, 0]))
+    return int(sum(b - a >= min_s * fps for a, b in zip(edges[::2], edges[1::2], strict=True)))
+
+
+def heading_turn(j: np.ndarray) -> float:
+    """Total facing change (degrees, + = left / counter-clockwise) over joints `(T, 22, 3)`,
+    frame to frame, so turning left then right adds up to the net turn."""
+    f = facing(j)
+    return math.degrees(float(np.sum(np.arctan2(f[:-1, 0] * f[1:, 1] - f[:-1, 1] * f[1:, 0],
+                                                (f[:-1] * f[1:]).sum(1)))))

@@ -22,11 +22,14 @@ from dataclasses import fields
 
 import numpy as np
 
+from hsi.synth.gestures import gesture_tracks
+from hsi.synth.in_place import crouch_tracks, jump_tracks
 from hsi.synth.keys import ramp
 from hsi.synth.lie import LiePlan, get_up_tracks, lie_down_tracks, plan_lie
 from hsi.synth.parametric_body import BodyShape, PoseTracks, assemble, forward_of
 from hsi.synth.posing import fit_pelvis_height, stand_pelvis_height, step_turn, to_support
 from hsi.synth.sit import SitPlan, plan_sit, sit_down_tracks, stand_up_tracks
+from hsi.synth.stepping import reversed_tracks, sidestep_tracks, turn_tracks
 from hsi.synth.supports import Support, meta_supports
 from hsi.synth.walk import WalkStyle, walk_tracks
 from msq.motion import Motion
@@ -162,6 +165,59 @@ class MotionSequence:
         tr, _ = walk_tracks(path, self.shape, style, self.fps)
         self._step_to(tr.ankles[0], float(tr.pelvis_yaw[0]), tr.foot_yaw[0])
         self._append(tr, "walk")
+        return self
+
+    def walk_path(self, path_xy, speed: float | None = None, backward: bool = False,
+                  action: str = "walk") -> MotionSequence:
+        """Walk along `path_xy` `(N, 2)` from its first point (a circle, an arc: no planning);
+        `backward` walks it facing away from where it goes (`stepping.reversed_tracks`)."""
+        self._require("standing", "walk_path")
+        path = np.asarray(path_xy, float)[:, :2]
+        style = self.style if speed is None else WalkStyle(**{**vars(self.style),
+                                                              "speed": float(speed)})
+        if backward:
+            tr = reversed_tracks(walk_tracks(path[::-1], self.shape, style, self.fps)[0])
+        else:
+            tr, _ = walk_tracks(path, self.shape, style, self.fps)
+        self._step_to(tr.ankles[0], float(tr.pelvis_yaw[0]), tr.foot_yaw[0])
+        self._append(tr, action, backward=bool(backward))
+        return self
+
+    def sidestep(self, to_left: bool, steps: int, step: float = 0.2) -> MotionSequence:
+        """`steps` side steps of `step` m to the left or right, facing the same way."""
+        self._require("standing", "sidestep")
+        tr = sidestep_tracks(self.shape, self.last, self.rng, self.fps, to_left=to_left,
+                             steps=steps, step=step)
+        self._append(tr, "sidestep", side="left" if to_left else "right", steps=int(steps))
+        return self
+
+    def turn(self, degrees: float) -> MotionSequence:
+        """Turn on the spot by `degrees` (+ = left, 20-200) with a step-turn."""
+        self._require("standing", "turn")
+        self._append(turn_tracks(self.shape, self.last, self.rng, self.fps, degrees),
+                     "turn in place", degrees=round(float(degrees), 2))
+        return self
+
+    def gesture(self, kind: str, hand: str | None = None) -> MotionSequence:
+        """An arm gesture standing (`hsi.synth.gestures`: wave, raise, point, clap, punch)."""
+        self._require("standing", "gesture")
+        tr, record = gesture_tracks(kind, self.shape, self.last, self.rng, self.fps, hand)
+        self._append(tr, record.pop("kind"), **record)
+        return self
+
+    def crouch(self, kind: str | None = None) -> MotionSequence:
+        """Crouch and stand back up (`hsi.synth.in_place`: "squat" or "pick up")."""
+        self._require("standing", "crouch")
+        tr, record = crouch_tracks(self.shape, self.last, self.rng, self.fps, kind)
+        self._append(tr, record.pop("kind"), **record)
+        return self
+
+    def jump(self, forward: bool | None = None, jumps: int | None = None) -> MotionSequence:
+        """Jump on the spot or forward, once or several times (`hsi.synth.in_place`)."""
+        self._require("standing", "jump")
+        tr, record = jump_tracks(self.shape, self.last, self.rng, self.fps, forward=forward,
+                                 jumps=jumps)
+        self._append(tr, "jump", **record)
         return self
 
     def walk_to_support(self, support, action: str = "sit", speed: float | None = None,

@@ -11,6 +11,7 @@ and its hits' extent along the box axes as the rectangle. The facing is away fro
 
 from __future__ import annotations
 
+import math
 from collections.abc import Mapping
 from dataclasses import dataclass, replace
 from typing import TYPE_CHECKING, Any
@@ -197,3 +198,19 @@ def scene_supports(scene: Scene, action: str | None = None, *,
         found = [s for inst in scene.instances if inst.nyu40 in SUPPORT_CLASSES
                  for s in estimate_supports(scene, inst.id, grid=grid)]
     return [s for s in found if action is None or s.action == action]
+
+
+def free_support(rng: np.random.Generator, here: np.ndarray, action: str) -> Support:
+    """A free-standing seat (0.38-0.55 m, `action` "sit") or bed (0.4-0.6 m, "lie") 1.5-3 m
+    from `here` `(2,)`, its facing turned roughly back towards `here` (seeded)."""
+    ang = rng.uniform(-math.pi, math.pi)
+    centre = here + rng.uniform(1.5, 3.0) * np.array([math.cos(ang), math.sin(ang)])
+    yaw = ang + math.pi + rng.uniform(-0.6, 0.6)  # the facing looks back toward the start
+    v = np.array([math.cos(yaw), math.sin(yaw)])
+    u = np.array([v[1], -v[0]])
+    if action == "sit":
+        half = np.array([rng.uniform(0.2, 0.5), rng.uniform(0.2, 0.28)])
+        return Support(0, "chair", "sit", float(rng.uniform(0.38, 0.55)), centre,
+                       np.stack([u, v]), half)
+    half = np.array([rng.uniform(0.45, 0.8), rng.uniform(0.95, 1.05)])
+    return Support(1, "bed", "lie", float(rng.uniform(0.4, 0.6)), centre, np.stack([u, v]), half)

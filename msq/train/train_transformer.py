@@ -19,7 +19,7 @@ from __future__ import annotations
 
 import os
 import sys
-from dataclasses import dataclass, field, replace
+from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
 
 import torch
@@ -35,7 +35,7 @@ from msq.train import resume as R
 from msq.train.distributed import init_distributed
 from msq.train.tokens import TASKS, TokenBatch, TokenPairs, build_pairs
 from msq.transformer import MaskedTransformer, TransformerConfig, training_loss
-from msq.transformer_io import Generator, save_generator
+from msq.transformer_io import Generator, load_generator, save_generator
 
 
 @dataclass
@@ -43,6 +43,7 @@ class TrainConfig:
     """configs/train/transformer.yaml."""
 
     tokenizer: str = "checkpoints/msq-h3d263"     # tokenizer checkpoint folder (frozen)
+    init: str | None = None                       # generator bundle to start from (fine-tune)
     data: str | None = "outputs/captions/train"   # Motion NPZ folder (t2m) or triplets (edit)
     heldout: str | None = "outputs/captions/heldout"
     data_limit: int | None = None                 # first N files only (tests)
@@ -151,6 +152,24 @@ def _model_configs(cfg: TrainConfig, tokenizer: MSQTokenizer
     return tcfg, lcfg
 
 
+def start_from(net: nn.Module, bundle: str, tcfg: TransformerConfig, lcfg: LengthConfig
+               ) -> None:
+    """Load a generator bundle's transformer and length estimator into `net` (a fine-tune: its
+    tokenizer may differ, e.g. a fine-tuned one, but the architectures must be the same)."""
+    base = load_generator(bundle)
+    for name, have, want in (("transformer", base.transformer.config, tcfg),
+                             ("length", base.length and base.length.config, lcfg)):
+        if have is None:
+            raise CheckpointError(f"init={bundle}: the bundle has no {name} to start from")
+        diff = {k: (v, asdict(want)[k]) for k, v in asdict(have).items() if asdict(want)[k] != v}
+        if diff:
+            raise CheckpointError(f"init={bundle}: its {name} differs from this run's in "
+                                  + ", ".join(f"{k} ({a} vs {b})" for k, (a, b) in diff.items())
+                                  + "; set the run's options to the bundle's")
+    net.transformer.load_state_dict(base.transformer.state_dict())
+    net.length.load_state_dict(base.length.state_dict())
+
+
 class MaskRNG:
     """The masking generator's state in the resume checkpoint (beside the torch RNG)."""
 
@@ -219,6 +238,8 @@ def train(cfg: TrainConfig) -> Path:
 
     torch.manual_seed(cfg.seed)
     net = _Net(MaskedTransformer(tcfg), LengthEstimator(lcfg)).to(dist.device).train()
+    if cfg.init:
+        start_from(net, cfg.init, tcfg, lcfg)
     model, length = net.transformer, net.length
     # masks differ between ranks (their own data), but every rank's stream is reproducible
     gen = torch.Generator(device=dist.device).manual_seed(cfg.seed * 1000 + dist.rank)

@@ -56,3 +56,26 @@ def test_joints66_is_under_the_25_mm_target_root_aligned(heldout: Path) -> None:
     want = float((rec[..., :3] - x[..., :3]).norm(dim=-1)[real].mean()) * 1000.0
     assert s["pelvis_mm"] == pytest.approx(want, rel=1e-4)
     assert s["mpjpe_root_mm"] < s["pelvis_mm"] < s["mpjpe_mm"]
+
+
+@pytest.fixture(scope="module")
+def everyday(tmp_path_factory) -> Path:
+    """Everyday caption windows of held-out seeds (circles, side steps, gestures, jumps, ...),
+    made by the corpus tool exactly as the CARD's held-out set (its first 10 seeds)."""
+    import make_caption_corpus
+
+    out = tmp_path_factory.mktemp("everyday")
+    assert make_caption_corpus.main(["--out", str(out), "--seeds", "100000:100010", "--mix",
+                                     "everyday", "--quiet"]) == 0
+    return out
+
+
+def test_h3d263_everyday_reconstructs_the_everyday_moves_the_old_one_misses(heldout, everyday):
+    """The fine-tune on the everyday corpus (its CARD: 54.3 -> 26.8 mm root-aligned on 450
+    held-out everyday windows) keeps the classic target and halves the error on the new
+    moves."""
+    new = _figures("msq-h3d263-everyday", everyday)
+    old = _figures("msq-h3d263", everyday)
+    assert new["windows"] >= 20
+    assert new["mpjpe_root_mm"] < 0.75 * old["mpjpe_root_mm"]
+    assert _figures("msq-h3d263-everyday", heldout)["mpjpe_root_mm"] < 25.0

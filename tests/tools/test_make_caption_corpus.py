@@ -94,10 +94,10 @@ def test_sit_window_names_the_chair_and_lie_window_the_bed(windows):
             assert "bed" in t
 
 
-def test_paraphrases_keep_the_facts(windows):
-    from hsi.synth.language import NUMBERS
+def _check_paraphrase_facts(windows: list[Motion]) -> None:
+    from hsi.synth.action_words import NUMBER, NUMBERS
 
-    numbers = set(NUMBERS)
+    numbers = set(NUMBERS) | {w.split()[0] for w in NUMBER}
     for w in windows:
         canon, *paras = w.text.split("\n")
         assert paras
@@ -108,7 +108,14 @@ def test_paraphrases_keep_the_facts(windows):
             assert ([x for x in canon.split() if x.strip(".,") in numbers]
                     == [x for x in p.split() if x.strip(".,") in numbers]), (canon, p)
             if "turns around" in canon:
-                assert any(x in p for x in ("turns around", "turns back", "turns round"))
+                assert any(x in p for x in ("turns around", "turns back", "turns round",
+                                            "the other way"))
+            for side in ("left", "right"):
+                assert (side in canon) == (side in p), (canon, p)
+
+
+def test_paraphrases_keep_the_facts(windows):
+    _check_paraphrase_facts(windows)
 
 
 def test_reword_examples():
@@ -177,3 +184,28 @@ def test_cmu_windows(tmp_path, cmu_dir):
     wins = C.cmu_windows(hops, "01_01", C.load_take_captions(cmu_dir), CFG)
     assert any("hops" in w.text.split("\n")[0] for w in wins)
     assert all("hops forward with both feet" in w.meta["take_captions"][0] for w in wins)
+
+
+def test_everyday_mix_writes_day_windows_whose_captions_name_their_moves(tmp_path):
+    """`--mix everyday`: `day_*` files; a window holding one move of a standing body is
+    captioned with that move's clause (measured), and the classic files are untouched."""
+    _run(tmp_path, "0:12", "--mix", "everyday")
+    files = sorted(tmp_path.glob("day_*.npz"))
+    assert len(files) >= 30 and not list(tmp_path.glob("seed_*.npz"))
+    words = {"wave": "waves", "raise": ("raises", "reaches up"), "point": "points",
+             "clap": "claps", "punch": ("punch",), "squat": "squats", "pick up": "picks",
+             "jump": "jumps", "sidestep": "sideways", "turn": "in place"}
+    seen = set()
+    for p in files:
+        w = Motion.load(p)
+        assert w.meta["programme"] == "everyday"
+        moves = {s[0] for s in w.meta["segments"]} & set(words)
+        caption = w.text.split("\n")[0]
+        for move in moves:
+            want = words[move] if isinstance(words[move], tuple) else (words[move],)
+            assert any(x in caption for x in want), (p.name, move, caption)
+        seen |= moves
+    assert len(seen) >= 5  # twelve seeds already reach most of the moves
+    _check_paraphrase_facts([Motion.load(p) for p in files])
+    summary = (tmp_path / "summary.json").read_text()
+    assert f'"synthetic": {len(files)}' in summary

@@ -7,6 +7,7 @@ defaults:
   - _self_
 
 tokenizer: checkpoints/msq-h3d263   # frozen tokenizer checkpoint (its fps and codebooks rule)
+init: null                          # generator bundle whose transformer + length estimator start the run (same architecture)
 data: outputs/captions/train        # captioned Motion NPZ folder (t2m) or edit triplets (edit)
 heldout: outputs/captions/heldout   # held-out folder of the same kind; null = no held-out metrics
 data_limit: null                    # first N files only (tests, smoke runs)

@@ -118,3 +118,23 @@ def test_ddp_two_cpu_ranks_stay_identical(data: Path, tmp_path: Path) -> None:
     assert len(sums) == 2 and sums[0] == sums[1]
     assert "2 process(es)" in res.stdout
     assert json.loads((tmp_path / "ckpt/state.json").read_text())["step"] == 3
+
+
+def test_init_starts_from_a_bundle_and_refuses_another_architecture(data: Path,
+                                                                    tmp_path: Path) -> None:
+    from msq.checkpoint import CheckpointError
+
+    base = train(train_config(_args(data, tmp_path / "base", 3)))
+    # an Adam step moves a weight by about lr: with lr 1e-9 the fine-tune stays where init put it
+    tiny = ("lr=1e-9", "min_lr=1e-9", "weight_decay=0")
+    tuned = train(train_config(_args(data, tmp_path / "tuned", 1, f"init={base}", *tiny)))
+    fresh = train(train_config(_args(data, tmp_path / "fresh", 1, "seed=5", *tiny)))
+    a, b, c = (load_generator(p) for p in (base, tuned, fresh))
+    sa, sb, sc = (g.transformer.state_dict() for g in (a, b, c))
+    assert all(torch.allclose(sa[k], sb[k], atol=1e-7) for k in sa)
+    assert max((sa[k] - sc[k]).abs().max().item() for k in sa) > 0.01
+    la, lb = a.length.state_dict(), b.length.state_dict()
+    assert all(torch.allclose(la[k], lb[k], atol=1e-7) for k in la)
+    with pytest.raises(CheckpointError, match=r"its transformer differs .* width \(32 vs 48\)"):
+        train(train_config(_args(data, tmp_path / "wide", 1, f"init={base}",
+                                 "transformer.width=48")))
