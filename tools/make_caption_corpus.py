@@ -3,19 +3,21 @@
     python tools/make_caption_corpus.py --out outputs/captions/train --seeds 0:1200 --cmu
     python tools/make_caption_corpus.py --out outputs/captions/heldout --seeds 100000:100150
     python tools/make_caption_corpus.py --out outputs/captions/train --seeds 0:1600 --mix everyday
+    python tools/make_caption_corpus.py --out outputs/captions/train --seeds 2000:2600 --mix active
 
 Each seed builds one compound programme with `hsi.synth.sequence.MotionSequence`: with `--mix
 classic` (the default, `seed_*` files) walks at a slow, normal or fast pace, idles, sit down /
 stand up on a chair, lie down / get up on a bed; with `--mix everyday` (`day_*` files)
 `hsi.synth.everyday.everyday_programme` (circles, arcs, walking backwards, side steps, turns on
 the spot, waving, raising the arms, pointing, clapping, punching, squats, picking up, jumps,
-sitting, lying). It cuts `windows_per_seed` windows of 2.0-9.7 s from it (random lengths and
-places, so some overlap). A window is captioned from itself: the synthesis phases are clipped
-to the window, mapped to the caption vocabulary (`SYNTH_TO_CAPTION`) and handed to
+sitting, lying); `--mix active` (`act_*` files) the same with runs (`ACTIVE_MIX`). It cuts
+`windows_per_seed` windows of 2.0-9.7 s from it (random lengths and places, so some overlap).
+A window is captioned from itself: the synthesis phases are clipped to the window, mapped
+to the caption vocabulary (`SYNTH_TO_CAPTION`) and handed to
 `hsi.synth.language.describe_motion`, which measures steps, speed and direction on the window's
 own frames. Window edges only fall where the body is standing, walking or at rest seated or
-lying, never inside a sit-down, a stand-up, a gesture, a jump or any other move on the spot, so
-a caption never names half a move.
+lying, or running at its pace (never in a run's start or stop), never inside a sit-down, a
+stand-up, a gesture, a jump or any other move on the spot, so a caption never names half a move.
 `text` is the canonical caption then 1-2 paraphrases (`hsi.synth.paraphrase`), one per line.
 
 With `--cmu` the real training takes (msq.train.train_tokenizer's `cmu_train`) are cut into windows
@@ -47,7 +49,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 from make_motion_corpus import parse_seeds  # noqa: E402
 
-from hsi.synth.everyday import PHASE_TO_CAPTION, everyday_programme  # noqa: E402
+from hsi.synth.everyday import ACTIVE_MIX, PHASE_TO_CAPTION, everyday_programme  # noqa: E402
 from hsi.synth.language import describe_motion  # noqa: E402
 from hsi.synth.parametric_body import BodyShape  # noqa: E402
 from hsi.synth.paraphrase import paraphrases  # noqa: E402
@@ -64,7 +66,7 @@ CMU_TRAIN = ("01_01", "131_01", "140_09", "74_12")  # as msq.train.train_tokeniz
 # become the stand that describe_motion words from the state before it)
 SYNTH_TO_CAPTION = {"walk": "walk", "turn": "stand", "stand": "stand", "sit": "sit",
                     "stand up": "stand", "lie": "lie", "get up": "stand", **PHASE_TO_CAPTION}
-PROGRAMMES = {"classic": "seed", "everyday": "day"}  # --mix -> window file prefix
+PROGRAMMES = {"classic": "seed", "everyday": "day", "active": "act"}  # --mix -> file prefix
 EDGE_OK = ("walk", "turn", "stand")  # phases a window may start or end in (plus sit/lie holds)
 
 
@@ -151,9 +153,12 @@ def rest_frames(joints: np.ndarray, action: str, start: int, stop: int,
 def edge_mask(motion: Motion, cfg: CorpusConfig) -> np.ndarray:
     """`(T,)` bool: frames a window may begin or end at (module docstring)."""
     ok = np.zeros(motion.num_frames, bool)
-    for action, a, b, _ in phase_spans(motion.meta["segments"], motion.num_frames):
+    spans = phase_spans(motion.meta["segments"], motion.num_frames)
+    for (action, a, b, _), seg in zip(spans, motion.meta["segments"], strict=True):
         if action in EDGE_OK:
             ok[a:b] = True
+        elif action == "run" and seg.get("steady"):  # inside a run at its pace, not its ends
+            ok[int(seg["start"]) + seg["steady"][0]:int(seg["start"]) + seg["steady"][1]] = True
         elif action in ("sit", "lie"):
             r0, r1 = rest_frames(motion.joints, action, a, b, cfg)
             ok[r0:r1] = True
@@ -210,7 +215,7 @@ def caption_text(canonical: str, rng: np.random.Generator, cfg: CorpusConfig,
 def seed_windows(seed: int, cfg: CorpusConfig, mix: str = "classic") -> list[Motion]:
     """The captioned windows of one seed (module docstring); deterministic in `seed`."""
     full = (synth_programme(seed, cfg.fps) if mix == "classic"
-            else everyday_programme(seed, cfg.fps))
+            else everyday_programme(seed, cfg.fps, ACTIVE_MIX if mix == "active" else None))
     rng = np.random.default_rng([seed, 1])  # its own stream: the programme's draws stay put
     out = []
     for k, (a, b) in enumerate(pick_windows(full, rng, cfg)):
@@ -329,7 +334,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--mix", choices=sorted(PROGRAMMES), default="classic",
                     help="programme: classic (walk, sit, lie, hold: the HUMANISE actions) or "
                          "everyday (hsi.synth.everyday: circles, backwards, side steps, turns, "
-                         "gestures, crouches, jumps, ...)")
+                         "gestures, crouches, jumps, ...) or active (everyday with runs)")
     ap.add_argument("--cmu", action="store_true", help="also cut windows of the real CMU takes")
     ap.add_argument("--cmu-dir", default=str(data_root() / "cmu"))
     ap.add_argument("--quiet", action="store_true", help="no progress bar")

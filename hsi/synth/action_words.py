@@ -17,6 +17,8 @@ SMPL left wrist is joint 20):
 - squat / pick up: a wrist lower than `FLOOR_REACH_M` above the feet is a pick-up.
 - jump: `segments.count_hops` flights, and the pelvis displacement along the initial facing
   (over 0.3 m: forward).
+- run: the fastest pelvis ground speed held for `RUN_HOLD_S` (a jog below `JOG_MPS`, fast from
+  `FAST_MPS`); backwards when the pelvis moves against the initial facing.
 """
 
 from __future__ import annotations
@@ -29,13 +31,16 @@ UP_M = 0.1           # m a wrist rises above its shoulder to count as raised
 CLAP_M = 0.12        # m between the wrists: the hands meet
 PUNCH_REACH = 0.8    # of the arm's length, in front of the shoulder: a punch
 FLOOR_REACH_M = 0.45  # m above the lowest foot joint: the hand reaches down to the floor
+JOG_MPS = 2.8        # m/s: slower runs are jogs
+FAST_MPS = 3.4       # m/s: faster runs are quick
+RUN_HOLD_S = 0.5     # s the speed of a run is held (the step's surge is not the pace)
 NUMBERS = ("no", "one", "two", "three", "four", "five", "six", "seven", "eight", "nine", "ten",
            "eleven", "twelve", "thirteen", "fourteen", "fifteen", "sixteen", "seventeen",
            "eighteen", "nineteen", "twenty")
 NUMBER = ("no", "once", "twice", "three times", "four times", "five times", "six times",
           "seven times", "eight times", "nine times", "ten times")
 ACTIONS = ("turn", "sidestep", "wave", "raise", "point", "clap", "punch", "squat", "pick up",
-           "jump")
+           "jump", "run")
 _WRISTS, _SHOULDERS, _HEAD = (20, 21), (16, 17), 15
 _SIDE = ("left", "right")
 
@@ -138,9 +143,22 @@ def _jump(j: np.ndarray, fps: float) -> str:
     return f"jumps {times_word(n)} on the spot"
 
 
+def _run(j: np.ndarray, fps: float) -> str:
+    xy = j[:, 0, :2]
+    n = max(1, int(round(RUN_HOLD_S * fps)))
+    if len(xy) <= n:
+        return "runs forward"
+    pace = float((np.linalg.norm(xy[n:] - xy[:-n], axis=-1) * fps / n).max())
+    fwd, _ = _across(j, xy[-1] - xy[0])
+    way = "backwards" if fwd < 0 else "forward"
+    if pace < JOG_MPS:
+        return f"jogs {way}"
+    return f"runs {way} quickly" if pace >= FAST_MPS else f"runs {way}"
+
+
 _CLAUSES = {"turn": _turn, "sidestep": _sidestep, "wave": _wave, "raise": _raise,
             "point": _point, "clap": _clap, "punch": _punch, "squat": _crouch,
-            "pick up": _crouch, "jump": _jump}
+            "pick up": _crouch, "jump": _jump, "run": _run}
 
 
 def action_clause(action: str, joints: np.ndarray, fps: float) -> str:

@@ -10,7 +10,9 @@ body and walk style, each one of:
 - sidestep: 2-5 steps of 0.15-0.25 m to one side; turn: 90-180 degrees on the spot;
 - gesture (`hsi.synth.gestures`): wave, raise, point, clap, punch;
 - crouch (`hsi.synth.in_place`): squat or pick up; jump: on the spot or forward;
-- sit / lie on a free-standing chair or bed, hold: standing still.
+- sit / lie on a free-standing chair or bed, hold: standing still;
+- run (`hsi.synth.running`): 6-14 m straight ahead, from a jog to a fast run; weight 0 in the
+  default mix (whose corpus was built before it), `ACTIVE_MIX` draws it.
 
 A short stand (0.3-1.0 s) comes before every move of a standing body, so a caption window can
 start or end next to it and hold that move alone. A phase the planner refuses is rolled back.
@@ -33,7 +35,7 @@ from msq.motion import Motion
 # synthesis phase -> caption action of `describe_motion` (hsi.synth.action_words)
 PHASE_TO_CAPTION = {"turn in place": "turn", "sidestep": "sidestep", "wave": "wave",
                     "raise": "raise", "point": "point", "clap": "clap", "punch": "punch",
-                    "squat": "squat", "pick up": "pick up", "jump": "jump"}
+                    "squat": "squat", "pick up": "pick up", "jump": "jump", "run": "run"}
 
 
 @dataclass(frozen=True)
@@ -52,11 +54,17 @@ class EverydayMix:
     sit: float = 0.08
     lie: float = 0.04
     hold: float = 0.06
+    # last, and 0 here: a zero weight at the end leaves every draw of the other kinds as it
+    # was, so the default mix's seeds keep the programmes its corpus was built from
+    run: float = 0.0
 
     def draw(self, rng: np.random.Generator) -> str:
         names = [f.name for f in fields(self)]
         w = np.array([getattr(self, n) for n in names], float)
         return str(rng.choice(names, p=w / w.sum()))
+
+
+ACTIVE_MIX = EverydayMix(run=0.3)  # the everyday moves with runs (tools/make_caption_corpus)
 
 
 def _pace(rng: np.random.Generator) -> float | None:
@@ -96,6 +104,8 @@ def _phase(seq: MotionSequence, kind: str, rng: np.random.Generator) -> None:
         seq.crouch()
     elif kind == "jump":
         seq.jump()
+    elif kind == "run":
+        seq.run()
     elif kind == "hold":
         seq.hold(float(rng.uniform(1.0, 3.0)))
     else:  # sit or lie on a free-standing support in front of the body
@@ -128,4 +138,4 @@ def everyday_programme(seed: int, fps: float = 30.0, mix: EverydayMix | None = N
     return m.copy(meta=dict(m.meta, seed=int(seed), programme="everyday"))
 
 
-__all__ = ["EverydayMix", "PHASE_TO_CAPTION", "everyday_programme"]
+__all__ = ["ACTIVE_MIX", "EverydayMix", "PHASE_TO_CAPTION", "everyday_programme"]

@@ -28,6 +28,7 @@ from hsi.synth.keys import ramp
 from hsi.synth.lie import LiePlan, get_up_tracks, lie_down_tracks, plan_lie
 from hsi.synth.parametric_body import BodyShape, PoseTracks, assemble, forward_of
 from hsi.synth.posing import fit_pelvis_height, stand_pelvis_height, step_turn, to_support
+from hsi.synth.running import RunStyle, run_tracks
 from hsi.synth.sit import SitPlan, plan_sit, sit_down_tracks, stand_up_tracks
 from hsi.synth.stepping import reversed_tracks, sidestep_tracks, turn_tracks
 from hsi.synth.supports import Support, meta_supports
@@ -218,6 +219,14 @@ class MotionSequence:
         tr, record = jump_tracks(self.shape, self.last, self.rng, self.fps, forward=forward,
                                  jumps=jumps)
         self._append(tr, "jump", **record)
+        return self
+
+    def run(self, distance: float | None = None, speed: float | None = None) -> MotionSequence:
+        """Run straight ahead about `distance` m and stop (`hsi.synth.running`)."""
+        self._require("standing", "run")
+        style = RunStyle.sample(self.rng, self.shape, speed)
+        tr, record = run_tracks(self.shape, self.last, self.rng, self.fps, distance, style)
+        self._append(tr, "run", **record)
         return self
 
     def walk_to_support(self, support, action: str = "sit", speed: float | None = None,

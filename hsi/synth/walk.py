@@ -228,7 +228,9 @@ def lower_envelope(x: np.ndarray, sigma: float) -> np.ndarray:
 
 
 # -- feet ---------------------------------------------------------------------------------------
-def _toe_dir(yaw: np.ndarray, below: np.ndarray) -> np.ndarray:
+def toe_dir(yaw: np.ndarray, below: np.ndarray) -> np.ndarray:
+    """Unit ankle -> toe directions `(..., 3)` of a foot facing `yaw` pitched `below` the
+    horizontal (radians, + = toe down)."""
     return np.stack([-np.sin(yaw) * np.cos(below), np.cos(yaw) * np.cos(below),
                      -np.sin(below)], axis=-1)
 
@@ -258,16 +260,16 @@ def _foot_tracks(holds: list[Footstep], contra: list[float], t: np.ndarray, shap
         p = strike * (1 - _smoothstep((t[m] - land) / (flat_at - land)))
         if nxt:  # heel-off: the foot rolls over the fixed toe
             p -= roll * _smoothstep((t[m] - heel_off) / max(toe_off - heel_off, 1e-3))
-        toe = base + foot_len * _toe_dir(np.array(h.yaw), np.array(rest))
+        toe = base + foot_len * toe_dir(np.array(h.yaw), np.array(rest))
         ank = np.where((p < 0)[:, None],
-                       toe - foot_len * _toe_dir(np.full(m.sum(), h.yaw), rest - p), base)
+                       toe - foot_len * toe_dir(np.full(m.sum(), h.yaw), rest - p), base)
         ankle[m], pitch[m], yaw[m] = ank, p, h.yaw
         if nxt is None:
             continue
         # swing from the toe-off pose to the next heel strike
         m = (t >= toe_off) & (t < end)
         tau = (t[m] - toe_off) / (end - toe_off)
-        start = toe - foot_len * _toe_dir(np.array(h.yaw), np.array(rest + roll))
+        start = toe - foot_len * toe_dir(np.array(h.yaw), np.array(rest + roll))
         goal = np.array([nxt.xy[0], nxt.xy[1], shape.ankle_height])
         b = _smoothstep(tau)
         strike_n = style.heel_strike * min(1.0, nxt.length / step0)

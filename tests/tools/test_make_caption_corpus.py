@@ -209,3 +209,40 @@ def test_everyday_mix_writes_day_windows_whose_captions_name_their_moves(tmp_pat
     _check_paraphrase_facts([Motion.load(p) for p in files])
     summary = (tmp_path / "summary.json").read_text()
     assert f'"synthetic": {len(files)}' in summary
+
+
+def test_active_mix_cuts_runs_only_at_their_pace_and_names_the_pace(tmp_path):
+    """`--mix active`: `act_*` files; a window edge inside a run lies where the body runs at
+    its pace, never in its start or stop, and a run is worded by its measured pace."""
+    from hsi.synth.action_words import FAST_MPS, JOG_MPS, RUN_HOLD_S
+    from hsi.synth.everyday import ACTIVE_MIX, everyday_programme
+
+    _run(tmp_path, "2000:2010", "--mix", "active")
+    files = sorted(tmp_path.glob("act_*.npz"))
+    assert files and not list(tmp_path.glob("day_*.npz"))
+    runs = 0
+    for p in files:
+        w = Motion.load(p)
+        full = everyday_programme(w.meta["seed"], w.fps, ACTIVE_MIX)
+        ok = C.edge_mask(full, CFG)
+        assert ok[w.meta["start"]] and ok[w.meta["stop"] - 1]
+        for seg in full.meta["segments"]:
+            if seg["action"] != "run":
+                continue
+            a, b = seg["start"] + seg["steady"][0], seg["start"] + seg["steady"][1]
+            for edge in (w.meta["start"], w.meta["stop"] - 1):
+                assert not (seg["start"] < edge < a or b <= edge < seg["stop"]), p.name
+        caption = w.text.split("\n")[0]
+        for action, lo, hi, *_ in w.meta["segments"]:
+            if action != "run":
+                continue
+            runs += 1
+            xy = w.joints[lo:hi, 0, :2].astype(np.float64)
+            n = int(round(RUN_HOLD_S * w.fps))
+            pace = (np.linalg.norm(xy[n:] - xy[:-n], axis=-1) * w.fps / n).max()
+            word = ("jogs" if pace < JOG_MPS else
+                    "runs forward quickly" if pace >= FAST_MPS else "runs forward")
+            assert word in caption, (p.name, pace, caption)
+            if word == "runs forward" and caption.count("run") == 1:
+                assert "quickly" not in caption, (p.name, pace, caption)
+    assert runs >= 5

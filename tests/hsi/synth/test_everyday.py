@@ -8,7 +8,7 @@ from collections import Counter
 import numpy as np
 import pytest
 
-from hsi.synth.everyday import PHASE_TO_CAPTION, EverydayMix, everyday_programme
+from hsi.synth.everyday import ACTIVE_MIX, PHASE_TO_CAPTION, EverydayMix, everyday_programme
 from hsi.synth.quality import check_motion
 
 
@@ -26,7 +26,7 @@ def test_a_programme_is_a_function_of_its_seed(programmes):
 def test_forty_seeds_draw_every_move(programmes):
     kinds = Counter(s["action"] for m in programmes for s in m.meta["segments"])
     missing = set(PHASE_TO_CAPTION) - set(kinds)
-    assert not missing, missing
+    assert missing == {"run"}, missing  # the default mix does not run (ACTIVE_MIX does)
     assert sum(1 for m in programmes for s in m.meta["segments"]
                if s["action"] == "walk" and s.get("backward")) >= 1
 
@@ -53,3 +53,26 @@ def test_a_mix_with_one_kind_draws_only_that_kind():
     m = everyday_programme(5, mix=only)
     assert {s["action"] for s in m.meta["segments"]} <= {"stand", "jump"}
     assert any(s["action"] == "jump" for s in m.meta["segments"])
+
+
+def test_the_zero_run_weight_leaves_the_default_draws_as_they_were():
+    names = [n for n in EverydayMix.__dataclass_fields__ if n != "run"]
+    w = np.array([getattr(EverydayMix(), n) for n in names])
+    for seed in range(300):
+        a, b = np.random.default_rng(seed), np.random.default_rng(seed)
+        assert EverydayMix().draw(a) == str(b.choice(names, p=w / w.sum()))
+
+
+def test_the_active_mix_runs_within_the_quality_bounds():
+    runs = 0
+    for seed in range(2000, 2012):
+        m = everyday_programme(seed, mix=ACTIVE_MIX)
+        segs = m.meta["segments"]
+        runs += sum(s["action"] == "run" for s in segs)
+        report = check_motion(m.joints, m.fps, foot_heights=m.meta["foot_heights"])
+        jumps = any(s["action"] == "jump" for s in segs)
+        for failure in report.failures:  # the same two known excesses as the default mix
+            assert ("sliding" in failure and report.sliding_max < 0.04) or (
+                "acceleration" in failure and jumps and report.acceleration_max < 125.0), \
+                (seed, failure)
+    assert runs >= 4
