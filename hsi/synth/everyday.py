@@ -11,8 +11,9 @@ body and walk style, each one of:
 - gesture (`hsi.synth.gestures`): wave, raise, point, clap, punch;
 - crouch (`hsi.synth.in_place`): squat or pick up; jump: on the spot or forward;
 - sit / lie on a free-standing chair or bed, hold: standing still;
-- run (`hsi.synth.running`): 6-14 m straight ahead, from a jog to a fast run; weight 0 in the
-  default mix (whose corpus was built before it), `ACTIVE_MIX` draws it.
+- run (`hsi.synth.running`): 6-14 m straight ahead, from a jog to a fast run; floor
+  (`hsi.synth.floor`): lie down on the floor and get up. Both weigh 0 in the default mix (whose
+  corpus was built before them); `ACTIVE_MIX` draws them.
 
 A short stand (0.3-1.0 s) comes before every move of a standing body, so a caption window can
 start or end next to it and hold that move alone. A phase the planner refuses is rolled back.
@@ -54,9 +55,10 @@ class EverydayMix:
     sit: float = 0.08
     lie: float = 0.04
     hold: float = 0.06
-    # last, and 0 here: a zero weight at the end leaves every draw of the other kinds as it
+    # last, and 0 here: zero weights at the end leave every draw of the other kinds as it
     # was, so the default mix's seeds keep the programmes its corpus was built from
     run: float = 0.0
+    floor: float = 0.0
 
     def draw(self, rng: np.random.Generator) -> str:
         names = [f.name for f in fields(self)]
@@ -64,7 +66,7 @@ class EverydayMix:
         return str(rng.choice(names, p=w / w.sum()))
 
 
-ACTIVE_MIX = EverydayMix(run=0.3)  # the everyday moves with runs (tools/make_caption_corpus)
+ACTIVE_MIX = EverydayMix(run=0.3, floor=0.12)  # with runs and the floor (make_caption_corpus)
 
 
 def _pace(rng: np.random.Generator) -> float | None:
@@ -106,6 +108,8 @@ def _phase(seq: MotionSequence, kind: str, rng: np.random.Generator) -> None:
         seq.jump()
     elif kind == "run":
         seq.run()
+    elif kind == "floor":
+        seq.lie_down(None, hold_s=float(rng.uniform(0.5, 2.0))).get_up()
     elif kind == "hold":
         seq.hold(float(rng.uniform(1.0, 3.0)))
     else:  # sit or lie on a free-standing support in front of the body

@@ -22,6 +22,7 @@ from dataclasses import fields
 
 import numpy as np
 
+from hsi.synth.floor import FloorPlan, get_up_floor_tracks, lie_floor_tracks
 from hsi.synth.gestures import gesture_tracks
 from hsi.synth.in_place import crouch_tracks, jump_tracks
 from hsi.synth.keys import ramp
@@ -89,7 +90,7 @@ class MotionSequence:
         self.parts: list[PoseTracks] = [first]
         self.segments: list[dict] = []
         self.state: str = "standing"
-        self.plan: SitPlan | LiePlan | None = None
+        self.plan: SitPlan | LiePlan | FloorPlan | None = None
 
     # -- bookkeeping -------------------------------------------------------------------------
     @property
@@ -269,8 +270,14 @@ class MotionSequence:
         return self
 
     def lie_down(self, support, *, hold_s: float = 0.0, **plan_kw) -> MotionSequence:
-        """Step to the near long edge of `support`, sit on it and lie down."""
+        """Step to the near long edge of `support`, sit on it and lie down; `support` None:
+        lie down on the floor where the body stands (`hsi.synth.floor`)."""
         self._require("standing", "lie_down")
+        if support is None:
+            tr, plan = lie_floor_tracks(self.shape, self.last, self.rng, self.fps, hold_s)
+            self._append(tr, "lie", surface="floor")
+            self.state, self.plan = "lying", plan
+            return self
         here = self.last.ankles[0].mean(0)[:2]
         plan = plan_lie(support, self.shape, self.rng, start_xy=here, **plan_kw)
         self._step_to(plan.sit.ankles, plan.sit.yaw)
@@ -281,8 +288,12 @@ class MotionSequence:
 
     def get_up(self) -> MotionSequence:
         self._require("lying", "get_up")
-        tr, _ = get_up_tracks(self.plan, self.shape, self.fps, hold_s=0.0, after_s=0.2)
-        self._append(tr, "get up", target=self.plan.support.label)
+        if isinstance(self.plan, FloorPlan):
+            self._append(get_up_floor_tracks(self.shape, self.plan, self.rng, self.fps),
+                         "get up", surface="floor")
+        else:
+            tr, _ = get_up_tracks(self.plan, self.shape, self.fps, hold_s=0.0, after_s=0.2)
+            self._append(tr, "get up", target=self.plan.support.label)
         self.state, self.plan = "standing", None
         return self
 

@@ -217,7 +217,7 @@ def test_active_mix_cuts_runs_only_at_their_pace_and_names_the_pace(tmp_path):
     from hsi.synth.action_words import FAST_MPS, JOG_MPS, RUN_HOLD_S
     from hsi.synth.everyday import ACTIVE_MIX, everyday_programme
 
-    _run(tmp_path, "2000:2010", "--mix", "active")
+    _run(tmp_path, "2000:2016", "--mix", "active")
     files = sorted(tmp_path.glob("act_*.npz"))
     assert files and not list(tmp_path.glob("day_*.npz"))
     runs = 0
@@ -231,7 +231,8 @@ def test_active_mix_cuts_runs_only_at_their_pace_and_names_the_pace(tmp_path):
                 continue
             a, b = seg["start"] + seg["steady"][0], seg["start"] + seg["steady"][1]
             for edge in (w.meta["start"], w.meta["stop"] - 1):
-                assert not (seg["start"] < edge < a or b <= edge < seg["stop"]), p.name
+                # (a phase's last frame is the next one's first: `phase_spans`)
+                assert not (seg["start"] < edge < a or b <= edge < seg["stop"] - 1), p.name
         caption = w.text.split("\n")[0]
         for action, lo, hi, *_ in w.meta["segments"]:
             if action != "run":

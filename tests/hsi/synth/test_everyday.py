@@ -56,23 +56,24 @@ def test_a_mix_with_one_kind_draws_only_that_kind():
 
 
 def test_the_zero_run_weight_leaves_the_default_draws_as_they_were():
-    names = [n for n in EverydayMix.__dataclass_fields__ if n != "run"]
+    names = [n for n in EverydayMix.__dataclass_fields__ if n not in ("run", "floor")]
     w = np.array([getattr(EverydayMix(), n) for n in names])
     for seed in range(300):
         a, b = np.random.default_rng(seed), np.random.default_rng(seed)
         assert EverydayMix().draw(a) == str(b.choice(names, p=w / w.sum()))
 
 
-def test_the_active_mix_runs_within_the_quality_bounds():
-    runs = 0
+def test_the_active_mix_runs_and_lies_on_the_floor_within_the_quality_bounds():
+    runs = floors = 0
     for seed in range(2000, 2012):
         m = everyday_programme(seed, mix=ACTIVE_MIX)
         segs = m.meta["segments"]
         runs += sum(s["action"] == "run" for s in segs)
+        floors += sum(s.get("surface") == "floor" and s["action"] == "lie" for s in segs)
         report = check_motion(m.joints, m.fps, foot_heights=m.meta["foot_heights"])
         jumps = any(s["action"] == "jump" for s in segs)
         for failure in report.failures:  # the same two known excesses as the default mix
             assert ("sliding" in failure and report.sliding_max < 0.04) or (
                 "acceleration" in failure and jumps and report.acceleration_max < 125.0), \
                 (seed, failure)
-    assert runs >= 4
+    assert runs >= 4 and floors >= 1
