@@ -24,7 +24,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from hsi.synth.keys import track
+from hsi.synth.keys import times, track
 from hsi.synth.lie import BACK_CLEARANCE
 from hsi.synth.parametric_body import BodyShape, PoseTracks, assemble, forward_of, hip_positions
 from hsi.synth.stepping import reversed_tracks
@@ -45,10 +45,6 @@ class FloorPlan:
     ankles: np.ndarray      # (2, 3) legs along the floor
     neck: float             # neck flex lying
     arms_forward: float     # shoulder flex in the squat
-
-    def record(self) -> dict:
-        return {"surface": "floor", "pelvis": self.lie.round(4).tolist(),
-                "seat": self.seat.round(4).tolist()}
 
 
 def _pose(stand: PoseTracks, pelvis: np.ndarray, pitch: float) -> PoseTracks:
@@ -85,28 +81,28 @@ def _lie_down(shape: BodyShape, plan: FloorPlan, rng: np.random.Generator, fps: 
     d = [float(rng.uniform(a, b)) for a, b in ((0.9, 1.3), (0.7, 1.0), (0.7, 1.0), (0.9, 1.3))]
     ends = np.cumsum([0.1, *d])
     keys = list(zip(ends[:-1], ends[1:], strict=True))
-    t = np.arange(int(round((ends[-1] + 0.1) * fps)) + 1) / fps
-    n, st, ends_k = len(t), plan.stand, keys
-    pelvis = track(t, st.pelvis[0], [(*ends_k[0], plan.squat), (*ends_k[1], plan.seat),
-                                     (*ends_k[3], plan.lie)])
-    pitch = track(t, float(st.pelvis_pitch[0]), [(*ends_k[0], 0.4), (*ends_k[1], -0.35),
-                                                 (*ends_k[3], -math.pi / 2)])
-    spine = track(t, np.zeros(3), [(*ends_k[0], np.array([0.1, 0.1, 0.1])),
-                                   (*ends_k[1], np.array([0.15, 0.15, 0.1])),
-                                   (*ends_k[3], np.zeros(3))])
-    neck = track(t, float(st.neck_flex[0]), [(*ends_k[0], -0.2), (*ends_k[1], 0.1),
-                                            (*ends_k[3], plan.neck)])
+    t = times(ends[-1] + 0.1, fps)
+    n, st = len(t), plan.stand
+    pelvis = track(t, st.pelvis[0], [(*keys[0], plan.squat), (*keys[1], plan.seat),
+                                     (*keys[3], plan.lie)])
+    pitch = track(t, float(st.pelvis_pitch[0]), [(*keys[0], 0.4), (*keys[1], -0.35),
+                                                 (*keys[3], -math.pi / 2)])
+    spine = track(t, np.zeros(3), [(*keys[0], np.array([0.1, 0.1, 0.1])),
+                                   (*keys[1], np.array([0.15, 0.15, 0.1])),
+                                   (*keys[3], np.zeros(3))])
+    neck = track(t, float(st.neck_flex[0]), [(*keys[0], -0.2), (*keys[1], 0.1),
+                                            (*keys[3], plan.neck)])
     flex = track(t, np.asarray(st.shoulder_flex[0]),
-                 [(*ends_k[0], np.full(2, plan.arms_forward)), (*ends_k[1], np.full(2, -0.35)),
-                  (*ends_k[3], np.zeros(2))])
-    abd = track(t, np.asarray(st.shoulder_abd[0]), [(*ends_k[1], np.full(2, 0.3)),
-                                                    (*ends_k[3], np.full(2, 0.25))])
+                 [(*keys[0], np.full(2, plan.arms_forward)), (*keys[1], np.full(2, -0.35)),
+                  (*keys[3], np.zeros(2))])
+    abd = track(t, np.asarray(st.shoulder_abd[0]), [(*keys[1], np.full(2, 0.3)),
+                                                    (*keys[3], np.full(2, 0.25))])
     # elbows never straight: the arm IK (`_with_ik_arms`) keeps a bent elbow's side
-    elbow = track(t, np.asarray(st.elbow_flex[0]), [(*ends_k[0], np.full(2, 0.3)),
-                                                    (*ends_k[1], np.full(2, 0.4)),
-                                                    (*ends_k[3], np.full(2, 0.35))])
+    elbow = track(t, np.asarray(st.elbow_flex[0]), [(*keys[0], np.full(2, 0.3)),
+                                                    (*keys[1], np.full(2, 0.4)),
+                                                    (*keys[3], np.full(2, 0.35))])
     # the legs: planted until they stretch, lifted 4-6 cm while they slide out, toes up
-    a, b = ends_k[2]
+    a, b = keys[2]
     ankles = track(t, st.ankles[0], [(a, b, plan.ankles)])
     s = np.clip((t - a) / (b - a), 0.0, 1.0)
     # up and down quickly at the ends: a foot slow and low would read as a hovering stance
@@ -114,8 +110,8 @@ def _lie_down(shape: BodyShape, plan: FloorPlan, rng: np.random.Generator, fps: 
     ankles[:, :, 2] += (float(rng.uniform(0.08, 0.1)) * lift)[:, None]
     foot_pitch = track(t, np.asarray(st.foot_pitch[0]), [(a, b, np.full(2, TOES_UP))])
     # knees bend forward standing, up once sitting, straight up lying
-    turn = track(t, 0.0, [(*ends_k[0], 0.2), (*ends_k[1], 1.1), (a, b, 1.45),
-                          (*ends_k[3], math.pi / 2)])
+    turn = track(t, 0.0, [(*keys[0], 0.2), (*keys[1], 1.1), (a, b, 1.45),
+                          (*keys[3], math.pi / 2)])
     fwd = forward_of(np.full(n, float(st.pelvis_yaw[0])))
     pole = fwd * np.cos(turn)[:, None] + np.array([0.0, 0.0, 1.0]) * np.sin(turn)[:, None]
     base = PoseTracks.concatenate([st] * n)

@@ -28,7 +28,7 @@ import math
 
 import numpy as np
 
-from hsi.synth.keys import ramp, track
+from hsi.synth.keys import ramp, times, track
 from hsi.synth.parametric_body import BodyShape, PoseTracks, assemble, forward_of
 
 GESTURES = ("wave", "raise", "point", "clap", "punch")
@@ -51,12 +51,16 @@ def _reach(shape: BodyShape) -> float:
     return float(shape.lengths[18] + shape.lengths[20])
 
 
-def _standing(last: PoseTracks, n: int) -> PoseTracks:
-    tr = PoseTracks.concatenate([last] * n)
+def _start(last: PoseTracks, seconds: float, fps: float
+           ) -> tuple[np.ndarray, PoseTracks, np.ndarray]:
+    """Frame times `(T,)` of a gesture lasting `seconds`, the standing frame held over them and
+    a copy of its wrist targets `(T, 2, 3)` to move."""
+    t = times(seconds, fps)
+    tr = PoseTracks.concatenate([last] * len(t))
     if tr.wrist_targets is None:
         raise ValueError("gesture_tracks: the standing frame needs wrist targets "
                          "(hsi.synth.sequence keeps them)")
-    return tr
+    return t, tr, tr.wrist_targets.copy()
 
 
 def _outward(frame: dict, s: int) -> np.ndarray:
@@ -102,10 +106,6 @@ def gesture_tracks(kind: str, shape: BodyShape, last: PoseTracks, rng: np.random
     return builder(shape, last, rng, fps, hand)
 
 
-def _times(seconds: float, fps: float) -> np.ndarray:
-    return np.arange(int(round(seconds * fps)) + 1) / fps
-
-
 def _finish(tr: PoseTracks, wrists: np.ndarray, record: dict, twist: np.ndarray | None = None
             ) -> tuple[PoseTracks, dict]:
     changes = {"wrist_targets": wrists}
@@ -122,9 +122,7 @@ def _wave(shape, last, rng, fps, hand):
     t_up = (0.1, 0.1 + rng.uniform(0.35, 0.55))
     t_down0 = t_up[1] + cycles / rate
     t_down = (t_down0, t_down0 + rng.uniform(0.35, 0.55))
-    t = _times(t_down[1] + rng.uniform(0.2, 0.5), fps)
-    tr = _standing(last, len(t))
-    wrists = tr.wrist_targets.copy()
+    t, tr, wrists = _start(last, t_down[1] + rng.uniform(0.2, 0.5), fps)
     env = _envelope(t, t_up, t_down)
     phase = np.sin(2 * math.pi * rate * np.maximum(t - t_up[1], 0.0)) * env
     for s in _SIDE[hand]:
@@ -148,9 +146,7 @@ def _raise(shape, last, rng, fps, hand):
     t_up = (0.1, 0.1 + rng.uniform(0.5, 0.9))
     hold = float(rng.uniform(0.6, 2.0))
     t_down = (t_up[1] + hold, t_up[1] + hold + rng.uniform(0.5, 0.9))
-    t = _times(t_down[1] + rng.uniform(0.2, 0.5), fps)
-    tr = _standing(last, len(t))
-    wrists = tr.wrist_targets.copy()
+    t, tr, wrists = _start(last, t_down[1] + rng.uniform(0.2, 0.5), fps)
     for s in _SIDE[hand]:
         shoulder = f["joints"][16 + s]
         goal = shoulder + reach * 0.97 * _unit(f["up"] + 0.15 * _outward(f, s)
@@ -168,9 +164,7 @@ def _point(shape, last, rng, fps, hand):
     t_up = (0.1, 0.1 + rng.uniform(0.4, 0.7))
     hold = float(rng.uniform(0.8, 2.0))
     t_down = (t_up[1] + hold, t_up[1] + hold + rng.uniform(0.4, 0.7))
-    t = _times(t_down[1] + rng.uniform(0.2, 0.5), fps)
-    tr = _standing(last, len(t))
-    wrists = tr.wrist_targets.copy()
+    t, tr, wrists = _start(last, t_down[1] + rng.uniform(0.2, 0.5), fps)
     shoulder = f["joints"][16 + s]
     goal = shoulder + reach * 0.97 * _unit(aim + 0.1 * f["up"])
     wrists[:, s] = _pose_track(t, f["wrists"][s], goal, t_up, t_down, shoulder)
@@ -184,9 +178,7 @@ def _clap(shape, last, rng, fps, hand):
     t_up = (0.1, 0.1 + rng.uniform(0.3, 0.5))
     t_down0 = t_up[1] + claps / rate
     t_down = (t_down0, t_down0 + rng.uniform(0.3, 0.5))
-    t = _times(t_down[1] + rng.uniform(0.2, 0.4), fps)
-    tr = _standing(last, len(t))
-    wrists = tr.wrist_targets.copy()
+    t, tr, wrists = _start(last, t_down[1] + rng.uniform(0.2, 0.4), fps)
     chest = f["joints"][9]
     centre = chest + f["fwd"] * reach * float(rng.uniform(0.5, 0.65)) \
         + f["up"] * float(rng.uniform(0.0, 0.12))
@@ -217,9 +209,7 @@ def _punch(shape, last, rng, fps, hand):
     out_s, back_s = float(rng.uniform(0.16, 0.22)), float(rng.uniform(0.2, 0.28))
     starts = [t_guard[1] + 0.1 + k * gap for k in range(n)]
     t_rest = (starts[-1] + out_s + back_s + 0.15, starts[-1] + out_s + back_s + 0.55)
-    t = _times(t_rest[1] + rng.uniform(0.2, 0.4), fps)
-    tr = _standing(last, len(t))
-    wrists = tr.wrist_targets.copy()
+    t, tr, wrists = _start(last, t_rest[1] + rng.uniform(0.2, 0.4), fps)
     twist = np.zeros(len(t))
     for s in (0, 1):
         shoulder, inward = f["joints"][16 + s], -_outward(f, s)

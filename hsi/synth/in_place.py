@@ -30,7 +30,7 @@ import math
 
 import numpy as np
 
-from hsi.synth.keys import ramp, smoothstep, track
+from hsi.synth.keys import ramp, smoothstep, times, track
 from hsi.synth.parametric_body import BodyShape, PoseTracks, assemble, forward_of
 
 G = 9.81
@@ -70,7 +70,7 @@ def crouch_tracks(shape: BodyShape, last: PoseTracks, rng: np.random.Generator,
     hold = float(rng.uniform(0.3, 1.0))
     t0, t1 = 0.1, 0.1 + down_s
     t2, t3 = t1 + hold, t1 + hold + rise_s
-    t = np.arange(int(round((t3 + 0.3) * fps)) + 1) / fps
+    t = times(t3 + 0.3, fps)
     tr = PoseTracks.concatenate([last] * len(t))
     squat = kind == "squat"
     drop = float(rng.uniform(0.3, 0.5) if squat else rng.uniform(0.35, 0.5))
@@ -160,7 +160,7 @@ def jump_tracks(shape: BodyShape, last: PoseTracks, rng: np.random.Generator,
         p["times"] = _jump_times(p)
         plans.append(p)
         start = p["times"]["end"] + (float(rng.uniform(0.0, 0.3)) if forward else 0.0)
-    t = np.arange(int(round((start + 0.3) * fps)) + 1) / fps
+    t = times(start + 0.3, fps)
     tr = PoseTracks.concatenate([last] * len(t))
     pelvis, ankles = tr.pelvis.copy(), tr.ankles.copy()
     pitch, extra = tr.foot_pitch.copy(), np.zeros((len(t), 2, 3))

@@ -33,12 +33,12 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.interpolate import CubicSpline, PchipInterpolator
+from scipy.interpolate import PchipInterpolator
 from scipy.ndimage import gaussian_filter1d
 
 from hsi.synth.keys import smoothstep
 from hsi.synth.parametric_body import BodyShape, PoseTracks, forward_of, max_pelvis_height
-from hsi.synth.walk import lower_envelope, toe_dir
+from hsi.synth.walk import lower_envelope, spline_through, toe_dir
 
 G = 9.81
 GROW = (0.35, 0.6, 0.85)      # the first steps, of the steady step
@@ -189,16 +189,6 @@ def _foot_track(falls: list[Footfall], t: np.ndarray, shape: BodyShape, style: R
     return ankle, pitch, yaw
 
 
-def _knots(t: np.ndarray, xs: list[float], ys: list[float], smooth: bool) -> np.ndarray:
-    x, y = np.asarray(xs), np.asarray(ys)
-    order = np.argsort(x, kind="stable")
-    x, y = x[order], y[order]
-    keep = np.r_[True, np.diff(x) > 1e-6]
-    fit = (CubicSpline(x[keep], y[keep], bc_type="clamped") if smooth
-           else PchipInterpolator(x[keep], y[keep]))
-    return fit(np.clip(t, x[keep][0], x[keep][-1]))
-
-
 def run_tracks(shape: BodyShape, last: PoseTracks, rng: np.random.Generator, fps: float = 30.0,
                distance: float | None = None, style: RunStyle | None = None
                ) -> tuple[PoseTracks, dict]:
@@ -226,7 +216,7 @@ def run_tracks(shape: BodyShape, last: PoseTracks, rng: np.random.Generator, fps
             for f, nxt in zip(steps[:-1], steps[1:], strict=True)]
     p_t = [0.0, START_S, *mids, steps[-1].land + 0.3, t_end + 1.0]
     p_s = [0.0, 0.0, *along[:-1], along[-1], along[-1]]
-    progress = gaussian_filter1d(_knots(t, p_t, p_s, smooth=False), 0.04 * fps, mode="nearest")
+    progress = gaussian_filter1d(spline_through(p_t, p_s, t), 0.04 * fps, mode="nearest")
     speed = np.gradient(progress) * fps
     r = np.clip(gaussian_filter1d(speed, 0.1 * fps, mode="nearest") / style.speed, 0.0, 1.0)
     z_stand = float(last.pelvis[0, 2])
@@ -244,12 +234,12 @@ def run_tracks(shape: BodyShape, last: PoseTracks, rng: np.random.Generator, fps
     z_v += [z_stand, z_stand]
     leg_t += [steps[-1].land, t_end + 1.0]
     leg_v += [0.0, 0.0]
-    leg = _knots(t, leg_t, leg_v, smooth=False)
+    leg = spline_through(leg_t, leg_v, t)
     side = gaussian_filter1d(np.roll(leg, int(round(0.1 * fps))), 0.05 * fps, mode="nearest")
     n = len(t)
     pelvis = np.zeros((n, 3))
     pelvis[:, :2] = (centre0 + progress[:, None] * fwd + (style.sway * side * r)[:, None] * left)
-    pelvis[:, 2] = _knots(t, z_t, z_v, smooth=True)
+    pelvis[:, 2] = spline_through(z_t, z_v, t, smooth=True)
     lean = style.lean * r
     heading = np.full(n, yaw0)
     tr = PoseTracks(

@@ -191,8 +191,8 @@ def plan_footsteps(path: _Path, shape: BodyShape, style: WalkStyle
 
 
 # -- signals ------------------------------------------------------------------------------------
-def _spline(times: list[float], values: list[float], t: np.ndarray, smooth: bool = False
-            ) -> np.ndarray:
+def spline_through(times: list[float], values: list[float], t: np.ndarray,
+                   smooth: bool = False) -> np.ndarray:
     """Interpolation through (times, values), held constant outside. `smooth`: a C2 cubic
     spline with zero end slopes; otherwise shape-preserving PCHIP (C1, no overshoot, so a gait
     signal comes to rest exactly at its last knot)."""
@@ -317,7 +317,7 @@ def walk_tracks(path_xy: np.ndarray, shape: BodyShape, style: WalkStyle, fps: fl
         prev_s = s_here
     knots_t += [steps[-1].time + 0.15, t[-1] + 1.0]
     knots_s += [path.s[-1], path.s[-1]]
-    progress = _spline(knots_t, knots_s, t, smooth=True)
+    progress = spline_through(knots_t, knots_s, t, smooth=True)
     if np.any(np.diff(progress) < -1e-9):  # a C2 spline overshot: fall back to monotone C1
         progress = PchipInterpolator(knots_t, knots_s)(np.clip(t, 0, knots_t[-1]))
     progress = np.maximum.accumulate(progress)
@@ -342,7 +342,7 @@ def walk_tracks(path_xy: np.ndarray, shape: BodyShape, style: WalkStyle, fps: fl
     leg_v.append(0.0)
     side_t += [steps[-1].time + 0.3, t[-1] + 1.0]
     side_v += [0.0, 0.0]
-    leg, side = _spline(leg_t, leg_v, t), _spline(side_t, side_v, t)
+    leg, side = spline_through(leg_t, leg_v, t), spline_through(side_t, side_v, t)
     # feet
     holds = [[initial[0]], [initial[1]]]
     for st in steps:

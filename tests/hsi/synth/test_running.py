@@ -11,6 +11,8 @@ from hsi.synth.parametric_body import BodyShape
 from hsi.synth.quality import SLIDING_MAX, check_motion
 from hsi.synth.running import RunStyle, plan_footfalls, run_tracks
 from hsi.synth.sequence import MotionSequence
+from msq.eval.prompt_measures import AIRBORNE_M, measure
+from msq.skeleton import FEET
 
 SEEDS = range(8)
 
@@ -21,9 +23,10 @@ def _seq(seed: int) -> MotionSequence:
 
 
 def _airborne(j: np.ndarray) -> np.ndarray:
-    """`(T,)` every foot joint 5 cm above the floor (msq.eval.prompt_measures' rule)."""
-    z = j[:, [7, 8, 10, 11], 2]
-    return (z - np.percentile(z.min(1), 2) > 0.05).all(1)
+    """`(T,)` every foot joint `AIRBORNE_M` above the floor, per frame (the rule whose count is
+    `msq.eval.prompt_measures`' airborne_frames)."""
+    z = j[:, list(FEET), 2]
+    return (z - np.percentile(z.min(1), 2) > AIRBORNE_M).all(1)
 
 
 def _steady(seq: MotionSequence) -> tuple[np.ndarray, dict]:
@@ -45,6 +48,7 @@ def test_runs_pass_the_quality_bar_and_hold_the_drawn_pace():
         assert pace == pytest.approx(seg["speed"], rel=0.05)
         # every steady step has a flight; both feet down together only near the ends
         air = _airborne(steady)
+        assert air.sum() == measure(steady, m.fps)["airborne_frames"]
         assert 0.2 < air.mean() < 0.45, (seed, air.mean())
         flights = int(np.sum(np.diff(air.astype(int)) == 1))
         steps = seg["cadence"] * len(steady) / m.fps
