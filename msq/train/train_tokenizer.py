@@ -71,6 +71,7 @@ class TrainConfig:
     progress: bool = True
     init: str | None = None                         # tokenizer folder to start from (fine-tune)
     finetune: str = "all"                           # with init: all | decoder (ids unchanged)
+    frozen_scales: int = 0                          # with init: first K scales keep their ids
     loss_weights: dict = field(default_factory=dict)  # with init: e.g. {drift_weight: 20}
     tokenizer: TokenizerConfig = field(default_factory=TokenizerConfig)
 
@@ -84,13 +85,15 @@ def initial_model(cfg: TrainConfig, tok_cfg: TokenizerConfig) -> MSQTokenizer:
     """A new tokenizer of `tok_cfg`, or (`init`) the one in that folder with its weights and
     normalisation and the loss weights of `loss_weights`; `finetune=decoder` freezes everything
     but the decoder, so every motion keeps its ids (bundles trained on them stay valid) while
-    the decoding improves."""
+    the decoding improves; `frozen_scales=K` (with `finetune=all`) freezes the encoders and FSQ
+    of the first K scales only, so their ids stay those of `init` (a transformer trained on them
+    keeps its coarse tokens) while the finer scales learn what they missed."""
     if cfg.finetune not in FINETUNE:
         raise ValueError(f"finetune={cfg.finetune!r}: expected one of {list(FINETUNE)}")
     if not cfg.init:
-        if cfg.finetune != "all" or cfg.loss_weights:
-            raise ValueError("finetune= and loss_weights= need init=DIR (the tokenizer to "
-                             "start from)")
+        if cfg.finetune != "all" or cfg.loss_weights or cfg.frozen_scales:
+            raise ValueError("finetune=, frozen_scales= and loss_weights= need init=DIR (the "
+                             "tokenizer to start from)")
         return MSQTokenizer(tok_cfg)
     bad = sorted(set(cfg.loss_weights) - set(LOSS_WEIGHTS))
     if bad:
@@ -100,9 +103,19 @@ def initial_model(cfg: TrainConfig, tok_cfg: TokenizerConfig) -> MSQTokenizer:
                               **{k: float(v) for k, v in cfg.loss_weights.items()}})
     model = MSQTokenizer(conf, preset=base.preset)
     model.load_state_dict(base.state_dict())
+    k = cfg.frozen_scales
+    if isinstance(k, bool) or not isinstance(k, int) or not 0 <= k < model.num_scales:
+        raise ValueError(f"frozen_scales={k!r}: expected an integer in 0..{model.num_scales - 1} "
+                         f"(the tokenizer {cfg.init} has {model.num_scales} scales; the last "
+                         "must train)")
+    if k and cfg.finetune != "all":
+        raise ValueError(f"frozen_scales={k} goes with finetune=all (finetune=decoder already "
+                         "freezes every scale)")
     if cfg.finetune == "decoder":
         for name, p in model.named_parameters():
             p.requires_grad_(name.startswith("decoder."))
+    for module in [*model.encoders[:k], *model.quantizers[:k]]:
+        module.requires_grad_(False)
     return model
 
 

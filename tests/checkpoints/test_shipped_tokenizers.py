@@ -79,3 +79,30 @@ def test_h3d263_everyday_reconstructs_the_everyday_moves_the_old_one_misses(held
     assert new["windows"] >= 20
     assert new["mpjpe_root_mm"] < 0.75 * old["mpjpe_root_mm"]
     assert _figures("msq-h3d263-everyday", heldout)["mpjpe_root_mm"] < 25.0
+
+
+def test_h3d263_gestures_gives_back_the_arms_the_everyday_one_leaves_at_rest(heldout, everyday):
+    """`msq-h3d263-gestures` (its CARD: wrists 302.9 -> under 150 mm on 40 held-out gesture
+    windows) moves the wrists of waves, claps and punches, keeps the scale 1-3 ids of
+    `msq-h3d263-everyday` (the t2m bundle's coarse tokens mean what they meant), and stays under
+    the classic 25 mm target."""
+    import joint_errors as J
+
+    from msq.motion import Motion
+    from msq.train.evaluate import reconstruct_motion
+
+    windows = J.pick(everyday, ["waves", "claps", "raises", "punch", "reaches up", "points"], 12)
+    assert len(windows) >= 4
+    new = MSQTokenizer.from_pretrained(REPO / "checkpoints" / "msq-h3d263-gestures")
+    old = MSQTokenizer.from_pretrained(REPO / "checkpoints" / "msq-h3d263-everyday")
+    wrists = {"new": [], "old": []}
+    for path in windows:
+        motion = Motion.load(path)
+        for key, tok in (("new", new), ("old", old)):
+            rec, ref, _ = reconstruct_motion(tok, motion)
+            wrists[key].append(J.group_errors(rec.joints, ref.joints)["wrists"])
+        feats = new.representation.encode(motion.resample(new.fps).joints)
+        a, b = new.encode(feats), old.encode(feats)
+        assert all(torch.equal(a[s], b[s]) for s in range(3))
+    assert sum(wrists["new"]) < 0.6 * sum(wrists["old"])
+    assert _figures("msq-h3d263-gestures", heldout)["mpjpe_root_mm"] < 25.0

@@ -37,4 +37,5 @@ resume: true                      # continue from out/ckpt when present
 progress: true                    # tqdm bar (else a printed line per logged step)
 init: null                        # a tokenizer folder to fine-tune (its weights and normalisation)
 finetune: all                     # with init: all | decoder (encoders and FSQ frozen: ids unchanged)
+frozen_scales: 0                  # with init: the first K scales' encoders and FSQ frozen (their ids unchanged)
 loss_weights: {}                  # with init: loss weights to change, e.g. {drift_weight: 20.0}

@@ -133,8 +133,38 @@ def test_a_decoder_fine_tune_keeps_every_id(corpus: Path, tmp_path: Path) -> Non
     feats = torch.from_numpy(a.representation.encode(Motion.load(
         sorted(corpus.glob("*.npz"))[0]).joints))[None]
     assert all(torch.equal(x, y) for x, y in zip(a.encode(feats), b.encode(feats), strict=True))
-    with pytest.raises(ValueError, match="finetune= and loss_weights= need init=DIR"):
+    with pytest.raises(ValueError, match="finetune=, frozen_scales= and loss_weights= need init=DIR"):
         train(train_config(_args(corpus, tmp_path / "c", 2, "finetune=decoder")))
     with pytest.raises(ValueError, match=r"loss_weights: unknown \['width'\]"):
         train(train_config(_args(corpus, tmp_path / "d", 2, f"init={first}",
                                  "loss_weights={width: 2}")))
+
+
+def test_frozen_scales_keep_the_coarse_ids_and_train_the_rest(corpus: Path, tmp_path: Path
+                                                              ) -> None:
+    """init= + frozen_scales=3: the first three scales' encoders and FSQ do not move, so those
+    scales' ids are the init's on every motion, while the finer scales and the decoder train
+    (their ids change); out-of-range K is refused before any training."""
+    first = train(train_config(_args(corpus, tmp_path / "a", 3)))
+    tuned = train(train_config(_args(corpus, tmp_path / "b", 6, f"init={first}",
+                                     "frozen_scales=3", "lr=1e-2")))
+    a, b = MSQTokenizer.from_pretrained(first), MSQTokenizer.from_pretrained(tuned)
+    sa, sb = a.state_dict(), b.state_dict()
+    moved = {k.split(".")[0] + "." + k.split(".")[1] for k in sa if not torch.equal(sa[k], sb[k])}
+    assert not moved & {f"{m}.{i}" for m in ("encoders", "quantizers") for i in range(3)}
+    assert {"encoders.3", "encoders.5", "quantizers.4"} <= moved
+    assert any(k.startswith("decoder.") for k in sa if not torch.equal(sa[k], sb[k]))
+    changed = []
+    for path in sorted(corpus.glob("*.npz")):
+        feats = torch.from_numpy(a.representation.encode(Motion.load(path).joints))[None]
+        ia, ib = a.encode(feats), b.encode(feats)
+        assert all(torch.equal(ia[s], ib[s]) for s in range(3))
+        changed.append(any(not torch.equal(ia[s], ib[s]) for s in range(3, 6)))
+    assert any(changed)
+    for bad in ("6", "-1"):
+        with pytest.raises(ValueError, match=f"frozen_scales={bad}: expected an integer in 0..5"):
+            train(train_config(_args(corpus, tmp_path / "c", 2, f"init={first}",
+                                     f"frozen_scales={bad}")))
+    with pytest.raises(ValueError, match="frozen_scales=2 goes with finetune=all"):
+        train(train_config(_args(corpus, tmp_path / "d", 2, f"init={first}", "frozen_scales=2",
+                                 "finetune=decoder")))
