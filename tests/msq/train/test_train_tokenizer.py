@@ -133,7 +133,7 @@ def test_a_decoder_fine_tune_keeps_every_id(corpus: Path, tmp_path: Path) -> Non
     feats = torch.from_numpy(a.representation.encode(Motion.load(
         sorted(corpus.glob("*.npz"))[0]).joints))[None]
     assert all(torch.equal(x, y) for x, y in zip(a.encode(feats), b.encode(feats), strict=True))
-    with pytest.raises(ValueError, match="finetune=, frozen_scales= and loss_weights= need init=DIR"):
+    with pytest.raises(ValueError, match="frozen_scales= and loss_weights= need init=DIR"):
         train(train_config(_args(corpus, tmp_path / "c", 2, "finetune=decoder")))
     with pytest.raises(ValueError, match=r"loss_weights: unknown \['width'\]"):
         train(train_config(_args(corpus, tmp_path / "d", 2, f"init={first}",
