@@ -2,7 +2,15 @@
 mirror images) as Motion NPZ, and measure a tokenizer's reconstruction on the held-out takes.
 
     python tools/real_takes.py write --out outputs/corpus/real_train
+    python tools/real_takes.py write --out outputs/corpus/real_aug --speeds 1 0.8 1.25 --bodies 2
     python tools/real_takes.py measure --checkpoint checkpoints/msq-h3d263
+
+Augmentation (`write`): every training take and its mirror image, at each `--speeds` factor
+(played that much faster: 0.8 is slower; the poses are the take's, their timing is not), each
+also retargeted onto `--bodies` seeded synthetic body shapes (`hsi.synth.parametric_body.
+BodyShape.sample`: every bone keeps its direction and gets the shape's length, the path scales
+with the leg length, the lowest foot keeps its height). h3d263 puts every motion on one
+canonical body, so body shapes reach only joints66 tokenizers; speeds reach both.
 
 Takes: the 6 BVH takes of ../shared/data/cmu and the 27 ASF/AMC takes of cmu/asfamc/NN/.
 Held out (never written for training): BVH 131_02 and 19_14 (the tokenizers' existing real
@@ -54,22 +62,62 @@ def mirrored(joints: np.ndarray) -> np.ndarray:
     return out
 
 
-def write(root: Path, out: Path) -> None:
+def faster(joints: np.ndarray, fps: float, factor: float) -> np.ndarray:
+    """Joints `(T, 22, 3)` at `fps` played `factor` times as fast, at `fps` again
+    (`Motion.resample` between the two rates): `round(T / factor)` frames or so."""
     from msq.motion import Motion
 
+    if not 0.25 <= factor <= 4.0:
+        raise ValueError(f"speed factor {factor}: expected 0.25-4 (1 = the take as captured)")
+    if factor == 1.0:
+        return joints
+    return Motion(joints, fps * factor).resample(fps).joints
+
+
+def retargeted(joints: np.ndarray, lengths: np.ndarray) -> np.ndarray:
+    """Joints `(T, 22, 3)` z-up on the body with bone `lengths` `(22,)`: every bone keeps its
+    direction, the path scales by the ratio of leg lengths (h3d263's `uniform_skeleton`), and the
+    body is moved vertically so its lowest foot joint over the take is where the source's was."""
+    from msq.representation.h3d263 import uniform_skeleton
+    from msq.skeleton import FEET
+
+    out = uniform_skeleton(joints.astype(np.float64), lengths)
+    out[..., 2] += joints[:, FEET, 2].min() - out[:, FEET, 2].min()
+    return out
+
+
+def write(root: Path, out: Path, speeds: tuple[float, ...] = (1.0,), bodies: int = 0,
+          seed: int = 0) -> int:
+    """The training takes (and mirrors, speeds, bodies) as Motion NPZ at 30 fps in `out`; the
+    number written."""
+    from hsi.synth.parametric_body import BodyShape
+    from msq.motion import Motion
+
+    for f in speeds:
+        faster(np.zeros((8, 22, 3)), 30.0, f)  # refuse a bad factor before writing anything
     out.mkdir(parents=True, exist_ok=True)
+    rng = np.random.default_rng(seed)
+    shapes = [BodyShape.sample(rng) for _ in range(bodies)]
     n = 0
     for name, m in takes(root).items():
         if name in HELD_BVH + HELD_AMC:
             continue
         m = m.resample(30.0)
         for tag, joints in (("", m.joints), ("_mirror", mirrored(m.joints))):
-            Motion(joints.astype(np.float32), 30.0, text="", meta={"source": f"cmu {name}"
-                                                                    f"{tag}"}).save(
-                out / f"cmu_{name}{tag}.npz")
-            n += 1
-    print(f"{out}: {n} motions (training takes and their mirror images), held out: "
-          f"{', '.join(HELD_BVH + HELD_AMC)}")
+            for f in speeds:
+                moved = faster(joints, 30.0, f)
+                stag = "" if f == 1.0 else f"_x{f:g}"
+                variants = [("", moved)] + [(f"_body{b}", retargeted(moved, shape.lengths))
+                                            for b, shape in enumerate(shapes)]
+                for btag, j in variants:
+                    label = f"{tag}{stag}{btag}"
+                    Motion(j.astype(np.float32), 30.0, text="",
+                           meta={"source": f"cmu {name}{label}"}).save(
+                        out / f"cmu_{name}{label}.npz")
+                    n += 1
+    print(f"{out}: {n} motions (training takes and their mirror images, speeds "
+          f"{list(speeds)}, {bodies} body shape(s)), held out: {', '.join(HELD_BVH + HELD_AMC)}")
+    return n
 
 
 def measure(root: Path, checkpoints: list[str]) -> None:
@@ -106,6 +154,11 @@ def main() -> None:
     ap.add_argument("--root", default=None, help="the CMU folder (default ../shared/data/cmu)")
     ap.add_argument("--out", default="outputs/corpus/real_train")
     ap.add_argument("--checkpoint", nargs="+", default=["checkpoints/msq-h3d263"])
+    ap.add_argument("--speeds", nargs="+", type=float, default=[1.0],
+                    help="write: speed factors of every take (1 = as captured)")
+    ap.add_argument("--bodies", type=int, default=0,
+                    help="write: also retarget every variant onto this many body shapes")
+    ap.add_argument("--seed", type=int, default=0, help="write: seed of the body shapes")
     args = ap.parse_args()
     from msq_hsi.paths import data_root
 
@@ -117,7 +170,11 @@ def main() -> None:
         if not (Path(c) / "config.json").is_file():
             raise SystemExit(f"--checkpoint {c}: not a tokenizer folder (no config.json)")
     if args.what == "write":
-        write(root, Path(args.out))
+        bad = [f for f in args.speeds if not 0.25 <= f <= 4.0]
+        if bad or args.bodies < 0:
+            raise SystemExit(f"--speeds {args.speeds} / --bodies {args.bodies}: expected speed "
+                             "factors in 0.25-4 and a body count >= 0")
+        write(root, Path(args.out), tuple(args.speeds), args.bodies, args.seed)
     else:
         measure(root, args.checkpoint)
 

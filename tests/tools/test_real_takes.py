@@ -7,6 +7,7 @@ import sys
 from pathlib import Path
 
 import numpy as np
+import pytest
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[2] / "tools"))
 
@@ -33,3 +34,52 @@ def test_write_leaves_the_held_out_takes_out(cmu_dir, tmp_path):
     held = set(real_takes.HELD_BVH + real_takes.HELD_AMC)
     assert names and not {n.replace("cmu_", "").replace("_mirror", "") for n in names} & held
     assert "cmu_02_01_mirror" in names and "cmu_131_01" in names
+
+
+def test_a_faster_take_keeps_its_poses_and_moves_faster(cmu_dir):
+    from msq.io import load_bvh
+
+    j = load_bvh(cmu_dir / "131_01.bvh").resample(30).joints.astype(np.float64)
+    fast, slow = real_takes.faster(j, 30.0, 1.25), real_takes.faster(j, 30.0, 0.8)
+    assert abs(len(fast) - len(j) / 1.25) <= 2 and abs(len(slow) - len(j) / 0.8) <= 2
+    assert real_takes.faster(j, 30.0, 1.0) is j
+
+    def path(x):  # pelvis path length on the floor
+        return np.linalg.norm(np.diff(x[:, 0, :2], axis=0), axis=-1).sum()
+
+    # the same path in less time: mean speed scales by the factor
+    np.testing.assert_allclose(path(fast), path(j), rtol=0.02)
+    speed = path(j) / (len(j) / 30.0)
+    np.testing.assert_allclose(path(fast) / (len(fast) / 30.0), 1.25 * speed, rtol=0.03)
+    np.testing.assert_allclose(path(slow) / (len(slow) / 30.0), 0.8 * speed, rtol=0.03)
+    with pytest.raises(ValueError, match="speed factor 0.1: expected 0.25-4"):
+        real_takes.faster(j, 30.0, 0.1)
+
+
+def test_a_retargeted_take_has_the_shape_bones_and_keeps_its_feet_on_the_floor(cmu_dir):
+    from hsi.synth.parametric_body import BodyShape
+    from msq.io import load_bvh
+    from msq.skeleton import FEET, bone_lengths
+
+    j = load_bvh(cmu_dir / "131_01.bvh").resample(30).joints.astype(np.float64)
+    shape = BodyShape.sample(np.random.default_rng(3), height=1.60)
+    r = real_takes.retargeted(j, shape.lengths)
+    np.testing.assert_allclose(bone_lengths(r)[:, 1:], np.broadcast_to(shape.lengths[1:],
+                                                                        (len(r), 21)), atol=1e-6)
+    assert r[:, FEET, 2].min() == pytest.approx(j[:, FEET, 2].min(), abs=1e-9)
+    # a smaller body covers a shorter path (the path scales with the legs)
+    step = np.linalg.norm(r[-1, 0, :2] - r[0, 0, :2]) / np.linalg.norm(j[-1, 0, :2] - j[0, 0, :2])
+    legs = lambda x: np.median(np.linalg.norm(x[:, 5] - x[:, 2], axis=-1)  # noqa: E731
+                               + np.linalg.norm(x[:, 8] - x[:, 5], axis=-1))
+    assert step == pytest.approx(legs(r) / legs(j), rel=1e-6)
+
+
+def test_write_adds_speeds_and_bodies(cmu_dir, tmp_path):
+    n = real_takes.write(cmu_dir, tmp_path, speeds=(1.0, 1.25), bodies=1)
+    names = {p.stem for p in tmp_path.glob("*.npz")}
+    assert n == len(names) == 56 * 4
+    assert {"cmu_131_01", "cmu_131_01_x1.25", "cmu_131_01_body0",
+            "cmu_131_01_mirror_x1.25_body0"} <= names
+    with pytest.raises(ValueError, match="speed factor 9"):
+        real_takes.write(cmu_dir, tmp_path / "bad", speeds=(9.0,))
+    assert not (tmp_path / "bad").exists()
