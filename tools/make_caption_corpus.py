@@ -18,7 +18,8 @@ to the caption vocabulary (`SYNTH_TO_CAPTION`) and handed to
 own frames. Window edges only fall where the body is standing, walking or at rest seated or
 lying, or running at its pace (never in a run's start or stop), never inside a sit-down, a
 stand-up, a gesture, a jump or any other move on the spot, so a caption never names half a move.
-`text` is the canonical caption then 1-2 paraphrases (`hsi.synth.paraphrase`), one per line.
+`text` is the canonical caption then 1-2 paraphrases (`hsi.synth.paraphrase`; with `--phrasing
+real`, `hsi.synth.real_phrasing`: the subjects, tense and joins of real descriptions), one per line.
 
 With `--cmu` the real training takes (msq.train.train_tokenizer's `cmu_train`) are cut into windows
 too and captioned by `describe_motion` on detected segments (`segment_motion`); their KIT
@@ -82,6 +83,8 @@ class CorpusConfig:
     sit_hold_band: float = 0.02  # m above the lowest pelvis: a seated body at rest
     lie_hold_deg: float = 10.0  # degrees below the flattest trunk: a lying body at rest
     max_paraphrases: int = 2
+    phrasing: str = "engine"    # paraphrases: "engine" (hsi.synth.paraphrase) | "real" (its
+    #                             clauses with the subjects, tense and joins of real descriptions)
     cmu_window_every_s: float = 4.0  # one CMU window per this many seconds of take
     tries: int = 200
 
@@ -208,7 +211,13 @@ def pick_windows(motion: Motion, rng: np.random.Generator, cfg: CorpusConfig,
 def caption_text(canonical: str, rng: np.random.Generator, cfg: CorpusConfig,
                  extra: tuple[str, ...] = ()) -> str:
     """Canonical caption, then up to `max_paraphrases` distinct paraphrases, then `extra`."""
-    lines = [canonical, *paraphrases(canonical, rng, int(rng.integers(1, cfg.max_paraphrases + 1)))]
+    count = int(rng.integers(1, cfg.max_paraphrases + 1))
+    if cfg.phrasing == "real":
+        from hsi.synth.real_phrasing import load_phrasing, real_paraphrases
+
+        lines = [canonical, *real_paraphrases(canonical, rng, count, load_phrasing())]
+    else:
+        lines = [canonical, *paraphrases(canonical, rng, count)]
     return "\n".join([*lines, *(e for e in extra if e not in lines)])
 
 
@@ -337,15 +346,26 @@ def main(argv: list[str] | None = None) -> int:
                          "gestures, crouches, jumps, ...) or active (everyday with runs)")
     ap.add_argument("--cmu", action="store_true", help="also cut windows of the real CMU takes")
     ap.add_argument("--cmu-dir", default=str(data_root() / "cmu"))
+    ap.add_argument("--phrasing", choices=["engine", "real"], default="engine",
+                    help="paraphrases: the engine's word lists, or the same clauses with the "
+                         "subjects, tense and joins measured on the real descriptions of "
+                         "../shared/data/text (hsi.synth.real_phrasing)")
     ap.add_argument("--quiet", action="store_true", help="no progress bar")
     args = ap.parse_args(argv)
+    if args.phrasing == "real":
+        from hsi.synth.real_phrasing import PhrasingError, load_phrasing
+
+        try:
+            load_phrasing()
+        except (FileNotFoundError, PhrasingError) as err:
+            ap.error(f"--phrasing real: {err}")
     seeds = parse_seeds(args.seeds)
     if seeds.start < HELDOUT_START < seeds.stop:
         ap.error(f"--seeds {args.seeds} straddles the held-out start {HELDOUT_START}: "
                  f"train seeds must be < {HELDOUT_START}, held-out seeds >= it")
     if args.workers < 1 or args.windows < 1:
         ap.error(f"--workers and --windows must be >= 1, got {args.workers}, {args.windows}")
-    cfg = CorpusConfig(windows_per_seed=args.windows)
+    cfg = CorpusConfig(windows_per_seed=args.windows, phrasing=args.phrasing)
     folder = Path(args.out)
     folder.mkdir(parents=True, exist_ok=True)
     from tqdm import tqdm

@@ -3,6 +3,7 @@ that keep the facts, determinism, resume and the train / held-out seed split."""
 
 from __future__ import annotations
 
+import re
 import sys
 from pathlib import Path
 
@@ -247,3 +248,28 @@ def test_active_mix_cuts_runs_only_at_their_pace_and_names_the_pace(tmp_path):
             if word == "runs forward" and caption.count("run") == 1:
                 assert "quickly" not in caption, (p.name, pace, caption)
     assert runs >= 5
+
+
+def test_real_phrasing_paraphrases_keep_the_facts_with_real_subjects_and_tense(tmp_path):
+    """`--phrasing real`: the canonical line is the engine's, the paraphrases keep its numbers,
+    sides and furniture, start with a subject people write, and some are in the progressive."""
+    from dataclasses import replace
+
+    from hsi.synth.real_phrasing import SUBJECTS, kitml_path
+
+    if not kitml_path().is_file():
+        pytest.skip("../shared/data/text is absent: the real descriptions are needed")
+    cfg = replace(CFG, phrasing="real")
+    wins = [w for s in range(0, 10) for w in C.seed_windows(s, cfg, "everyday")]
+    plain = [w for s in range(0, 10) for w in C.seed_windows(s, CFG, "everyday")]
+    assert [w.text.split("\n")[0] for w in wins] == [w.text.split("\n")[0] for w in plain]
+    paras = [p for w in wins for p in w.text.split("\n")[1:]]
+    assert paras and all(any(p.startswith(s + " ") for s in SUBJECTS) for p in paras)
+    assert any(re.match(r"\w+( \w+)? is \w+ing\b", p) for p in paras)
+    for w in wins:  # the facts check of the engine's paraphrases, the turn words aside
+        canon, *rest = w.text.split("\n")
+        w2 = w.copy(text="\n".join([canon, *(p for p in rest if "turning" not in p)]))
+        if len(w2.text.split("\n")) > 1:
+            _check_paraphrase_facts([w2])
+    _run(tmp_path, "0:2", "--mix", "everyday", "--phrasing", "real")
+    assert len(list(tmp_path.glob("day_*.npz"))) == 6
