@@ -10,7 +10,8 @@ classic` (the default, `seed_*` files) walks at a slow, normal or fast pace, idl
 stand up on a chair, lie down / get up on a bed; with `--mix everyday` (`day_*` files)
 `hsi.synth.everyday.everyday_programme` (circles, arcs, walking backwards, side steps, turns on
 the spot, waving, raising the arms, pointing, clapping, punching, squats, picking up, jumps,
-sitting, lying); `--mix active` (`act_*` files) the same with runs (`ACTIVE_MIX`). It cuts
+sitting, lying); `--mix active` (`act_*` files) the same with runs (`ACTIVE_MIX`); `--mix broad`
+(`brd_*` files) the active mix with free poses (`BROAD_MIX`, `hsi.synth.free_pose`). It cuts
 `windows_per_seed` windows of 2.0-9.7 s from it (random lengths and places, so some overlap).
 A window is captioned from itself: the synthesis phases are clipped to the window, mapped
 to the caption vocabulary (`SYNTH_TO_CAPTION`) and handed to
@@ -50,7 +51,12 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 from make_motion_corpus import parse_seeds  # noqa: E402
 
-from hsi.synth.everyday import ACTIVE_MIX, PHASE_TO_CAPTION, everyday_programme  # noqa: E402
+from hsi.synth.everyday import (  # noqa: E402
+    ACTIVE_MIX,
+    BROAD_MIX,
+    PHASE_TO_CAPTION,
+    everyday_programme,
+)
 from hsi.synth.language import describe_motion  # noqa: E402
 from hsi.synth.parametric_body import BodyShape  # noqa: E402
 from hsi.synth.paraphrase import paraphrases  # noqa: E402
@@ -67,7 +73,9 @@ CMU_TRAIN = ("01_01", "131_01", "140_09", "74_12")  # as msq.train.train_tokeniz
 # become the stand that describe_motion words from the state before it)
 SYNTH_TO_CAPTION = {"walk": "walk", "turn": "stand", "stand": "stand", "sit": "sit",
                     "stand up": "stand", "lie": "lie", "get up": "stand", **PHASE_TO_CAPTION}
-PROGRAMMES = {"classic": "seed", "everyday": "day", "active": "act"}  # --mix -> file prefix
+PROGRAMMES = {"classic": "seed", "everyday": "day", "active": "act",
+              "broad": "brd"}  # --mix -> file prefix
+MIXES = {"everyday": None, "active": ACTIVE_MIX, "broad": BROAD_MIX}
 EDGE_OK = ("walk", "turn", "stand")  # phases a window may start or end in (plus sit/lie holds)
 
 
@@ -224,7 +232,7 @@ def caption_text(canonical: str, rng: np.random.Generator, cfg: CorpusConfig,
 def seed_windows(seed: int, cfg: CorpusConfig, mix: str = "classic") -> list[Motion]:
     """The captioned windows of one seed (module docstring); deterministic in `seed`."""
     full = (synth_programme(seed, cfg.fps) if mix == "classic"
-            else everyday_programme(seed, cfg.fps, ACTIVE_MIX if mix == "active" else None))
+            else everyday_programme(seed, cfg.fps, MIXES[mix]))
     rng = np.random.default_rng([seed, 1])  # its own stream: the programme's draws stay put
     out = []
     for k, (a, b) in enumerate(pick_windows(full, rng, cfg)):
@@ -343,7 +351,8 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--mix", choices=sorted(PROGRAMMES), default="classic",
                     help="programme: classic (walk, sit, lie, hold: the HUMANISE actions) or "
                          "everyday (hsi.synth.everyday: circles, backwards, side steps, turns, "
-                         "gestures, crouches, jumps, ...) or active (everyday with runs)")
+                         "gestures, crouches, jumps, ...) or active (everyday with runs) or broad "
+                         "(active with free poses, hsi.synth.free_pose)")
     ap.add_argument("--cmu", action="store_true", help="also cut windows of the real CMU takes")
     ap.add_argument("--cmu-dir", default=str(data_root() / "cmu"))
     ap.add_argument("--phrasing", choices=["engine", "real"], default="engine",

@@ -40,7 +40,7 @@ NUMBERS = ("no", "one", "two", "three", "four", "five", "six", "seven", "eight",
 NUMBER = ("no", "once", "twice", "three times", "four times", "five times", "six times",
           "seven times", "eight times", "nine times", "ten times")
 ACTIONS = ("turn", "sidestep", "wave", "raise", "point", "clap", "punch", "squat", "pick up",
-           "jump", "run")
+           "jump", "run", "free pose")
 _WRISTS, _SHOULDERS, _HEAD = (20, 21), (16, 17), 15
 _SIDE = ("left", "right")
 
@@ -156,9 +156,19 @@ def _run(j: np.ndarray, fps: float) -> str:
     return f"runs {way} quickly" if pace >= FAST_MPS else f"runs {way}"
 
 
+def _free(j: np.ndarray, fps: float) -> str:
+    # the wrists' travel about the shoulders says how much the arms moved; the drawn key poses
+    # always move both, so the clause names both unless one hardly moved (under 0.3 m)
+    travel = [float(np.linalg.norm(np.diff(j[:, w] - j[:, s], axis=0), axis=-1).sum())
+              for w, s in zip(_WRISTS, _SHOULDERS, strict=True)]
+    if min(travel) >= 0.3:
+        return "moves both arms around"
+    return f"moves the {_SIDE[int(np.argmax(travel))]} arm around"
+
+
 _CLAUSES = {"turn": _turn, "sidestep": _sidestep, "wave": _wave, "raise": _raise,
             "point": _point, "clap": _clap, "punch": _punch, "squat": _crouch,
-            "pick up": _crouch, "jump": _jump, "run": _run}
+            "pick up": _crouch, "jump": _jump, "run": _run, "free pose": _free}
 
 
 def action_clause(action: str, joints: np.ndarray, fps: float) -> str:

@@ -36,7 +36,8 @@ from msq.motion import Motion
 # synthesis phase -> caption action of `describe_motion` (hsi.synth.action_words)
 PHASE_TO_CAPTION = {"turn in place": "turn", "sidestep": "sidestep", "wave": "wave",
                     "raise": "raise", "point": "point", "clap": "clap", "punch": "punch",
-                    "squat": "squat", "pick up": "pick up", "jump": "jump", "run": "run"}
+                    "squat": "squat", "pick up": "pick up", "jump": "jump", "run": "run",
+                    "free pose": "free pose"}
 
 
 @dataclass(frozen=True)
@@ -59,6 +60,7 @@ class EverydayMix:
     # was, so the default mix's seeds keep the programmes its corpus was built from
     run: float = 0.0
     floor: float = 0.0
+    free: float = 0.0
 
     def draw(self, rng: np.random.Generator) -> str:
         names = [f.name for f in fields(self)]
@@ -67,6 +69,7 @@ class EverydayMix:
 
 
 ACTIVE_MIX = EverydayMix(run=0.3, floor=0.12)  # with runs and the floor (make_caption_corpus)
+BROAD_MIX = EverydayMix(run=0.3, floor=0.12, free=0.2)  # and free poses (hsi.synth.free_pose)
 
 
 def _pace(rng: np.random.Generator) -> float | None:
@@ -110,6 +113,8 @@ def _phase(seq: MotionSequence, kind: str, rng: np.random.Generator) -> None:
         seq.run()
     elif kind == "floor":
         seq.lie_down(None, hold_s=float(rng.uniform(0.5, 2.0))).get_up()
+    elif kind == "free":
+        seq.free_pose()
     elif kind == "hold":
         seq.hold(float(rng.uniform(1.0, 3.0)))
     else:  # sit or lie on a free-standing support in front of the body
@@ -142,4 +147,4 @@ def everyday_programme(seed: int, fps: float = 30.0, mix: EverydayMix | None = N
     return m.copy(meta=dict(m.meta, seed=int(seed), programme="everyday"))
 
 
-__all__ = ["ACTIVE_MIX", "EverydayMix", "PHASE_TO_CAPTION", "everyday_programme"]
+__all__ = ["ACTIVE_MIX", "BROAD_MIX", "EverydayMix", "PHASE_TO_CAPTION", "everyday_programme"]

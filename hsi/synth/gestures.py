@@ -36,7 +36,7 @@ HANDS = ("left", "right", "both")
 _SIDE = {"left": (0,), "right": (1,), "both": (0, 1)}
 
 
-def _body_frame(shape: BodyShape, last: PoseTracks) -> dict[str, np.ndarray]:
+def body_frame(shape: BodyShape, last: PoseTracks) -> dict[str, np.ndarray]:
     """Forward, left and up `(3,)` of the standing frame, its joints `(22, 3)` and the wrist
     targets `(2, 3)` it holds."""
     yaw = float(last.pelvis_yaw[0])
@@ -47,11 +47,11 @@ def _body_frame(shape: BodyShape, last: PoseTracks) -> dict[str, np.ndarray]:
             "up": np.array([0.0, 0.0, 1.0]), "joints": joints, "wrists": wrists}
 
 
-def _reach(shape: BodyShape) -> float:
+def arm_reach(shape: BodyShape) -> float:
     return float(shape.lengths[18] + shape.lengths[20])
 
 
-def _start(last: PoseTracks, seconds: float, fps: float
+def standing_hold(last: PoseTracks, seconds: float, fps: float
            ) -> tuple[np.ndarray, PoseTracks, np.ndarray]:
     """Frame times `(T,)` of a gesture lasting `seconds`, the standing frame held over them and
     a copy of its wrist targets `(T, 2, 3)` to move."""
@@ -116,13 +116,13 @@ def _finish(tr: PoseTracks, wrists: np.ndarray, record: dict, twist: np.ndarray 
 
 def _wave(shape, last, rng, fps, hand):
     hand = hand or str(rng.choice(["right", "left", "both"], p=[0.5, 0.3, 0.2]))
-    f, reach = _body_frame(shape, last), _reach(shape)
+    f, reach = body_frame(shape, last), arm_reach(shape)
     rate, cycles = float(rng.uniform(1.5, 2.5)), int(rng.integers(3, 7))
     up, swing = float(rng.uniform(0.25, 0.4)), float(rng.uniform(0.35, 0.55))
     t_up = (0.1, 0.1 + rng.uniform(0.35, 0.55))
     t_down0 = t_up[1] + cycles / rate
     t_down = (t_down0, t_down0 + rng.uniform(0.35, 0.55))
-    t, tr, wrists = _start(last, t_down[1] + rng.uniform(0.2, 0.5), fps)
+    t, tr, wrists = standing_hold(last, t_down[1] + rng.uniform(0.2, 0.5), fps)
     env = _envelope(t, t_up, t_down)
     phase = np.sin(2 * math.pi * rate * np.maximum(t - t_up[1], 0.0)) * env
     for s in _SIDE[hand]:
@@ -142,11 +142,11 @@ def _wave(shape, last, rng, fps, hand):
 
 def _raise(shape, last, rng, fps, hand):
     hand = hand or str(rng.choice(["both", "right", "left"], p=[0.5, 0.3, 0.2]))
-    f, reach = _body_frame(shape, last), _reach(shape)
+    f, reach = body_frame(shape, last), arm_reach(shape)
     t_up = (0.1, 0.1 + rng.uniform(0.5, 0.9))
     hold = float(rng.uniform(0.6, 2.0))
     t_down = (t_up[1] + hold, t_up[1] + hold + rng.uniform(0.5, 0.9))
-    t, tr, wrists = _start(last, t_down[1] + rng.uniform(0.2, 0.5), fps)
+    t, tr, wrists = standing_hold(last, t_down[1] + rng.uniform(0.2, 0.5), fps)
     for s in _SIDE[hand]:
         shoulder = f["joints"][16 + s]
         goal = shoulder + reach * 0.97 * _unit(f["up"] + 0.15 * _outward(f, s)
@@ -158,13 +158,13 @@ def _raise(shape, last, rng, fps, hand):
 def _point(shape, last, rng, fps, hand):
     hand = hand if hand in ("left", "right") else str(rng.choice(["right", "left"]))
     s = _SIDE[hand][0]
-    f, reach = _body_frame(shape, last), _reach(shape)
+    f, reach = body_frame(shape, last), arm_reach(shape)
     way = str(rng.choice(["forward", "side"], p=[0.6, 0.4]))
     aim = f["fwd"] if way == "forward" else _outward(f, s)
     t_up = (0.1, 0.1 + rng.uniform(0.4, 0.7))
     hold = float(rng.uniform(0.8, 2.0))
     t_down = (t_up[1] + hold, t_up[1] + hold + rng.uniform(0.4, 0.7))
-    t, tr, wrists = _start(last, t_down[1] + rng.uniform(0.2, 0.5), fps)
+    t, tr, wrists = standing_hold(last, t_down[1] + rng.uniform(0.2, 0.5), fps)
     shoulder = f["joints"][16 + s]
     goal = shoulder + reach * 0.97 * _unit(aim + 0.1 * f["up"])
     wrists[:, s] = _pose_track(t, f["wrists"][s], goal, t_up, t_down, shoulder)
@@ -173,12 +173,12 @@ def _point(shape, last, rng, fps, hand):
 
 
 def _clap(shape, last, rng, fps, hand):
-    f, reach = _body_frame(shape, last), _reach(shape)
+    f, reach = body_frame(shape, last), arm_reach(shape)
     rate, claps = float(rng.uniform(1.6, 2.6)), int(rng.integers(3, 9))
     t_up = (0.1, 0.1 + rng.uniform(0.3, 0.5))
     t_down0 = t_up[1] + claps / rate
     t_down = (t_down0, t_down0 + rng.uniform(0.3, 0.5))
-    t, tr, wrists = _start(last, t_down[1] + rng.uniform(0.2, 0.4), fps)
+    t, tr, wrists = standing_hold(last, t_down[1] + rng.uniform(0.2, 0.4), fps)
     chest = f["joints"][9]
     centre = chest + f["fwd"] * reach * float(rng.uniform(0.5, 0.65)) \
         + f["up"] * float(rng.uniform(0.0, 0.12))
@@ -199,7 +199,7 @@ def _clap(shape, last, rng, fps, hand):
 
 def _punch(shape, last, rng, fps, hand):
     hand = hand or str(rng.choice(["both", "right", "left"], p=[0.5, 0.3, 0.2]))
-    f, reach = _body_frame(shape, last), _reach(shape)
+    f, reach = body_frame(shape, last), arm_reach(shape)
     n = int(rng.integers(3, 9))
     sides = [(k % 2) if hand == "both" else _SIDE[hand][0] for k in range(n)]
     if hand == "both" and rng.random() < 0.5:
@@ -209,7 +209,7 @@ def _punch(shape, last, rng, fps, hand):
     out_s, back_s = float(rng.uniform(0.16, 0.22)), float(rng.uniform(0.2, 0.28))
     starts = [t_guard[1] + 0.1 + k * gap for k in range(n)]
     t_rest = (starts[-1] + out_s + back_s + 0.15, starts[-1] + out_s + back_s + 0.55)
-    t, tr, wrists = _start(last, t_rest[1] + rng.uniform(0.2, 0.4), fps)
+    t, tr, wrists = standing_hold(last, t_rest[1] + rng.uniform(0.2, 0.4), fps)
     twist = np.zeros(len(t))
     for s in (0, 1):
         shoulder, inward = f["joints"][16 + s], -_outward(f, s)
@@ -234,4 +234,4 @@ def _unit(v: np.ndarray) -> np.ndarray:
     return v / np.linalg.norm(v)
 
 
-__all__ = ["GESTURES", "HANDS", "gesture_tracks"]
+__all__ = ["GESTURES", "HANDS", "arm_reach", "body_frame", "gesture_tracks", "standing_hold"]

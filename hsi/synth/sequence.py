@@ -23,6 +23,7 @@ from dataclasses import fields
 import numpy as np
 
 from hsi.synth.floor import FloorPlan, get_up_floor_tracks, lie_floor_tracks
+from hsi.synth.free_pose import free_pose_tracks
 from hsi.synth.gestures import gesture_tracks
 from hsi.synth.in_place import crouch_tracks, jump_tracks
 from hsi.synth.keys import ramp
@@ -204,6 +205,13 @@ class MotionSequence:
         """An arm gesture standing (`hsi.synth.gestures`: wave, raise, point, clap, punch)."""
         self._require("standing", "gesture")
         tr, record = gesture_tracks(kind, self.shape, self.last, self.rng, self.fps, hand)
+        self._append(tr, record.pop("kind"), **record)
+        return self
+
+    def free_pose(self, keys: int | None = None) -> MotionSequence:
+        """Arms, trunk and knees through random poses, feet planted (`hsi.synth.free_pose`)."""
+        self._require("standing", "free_pose")
+        tr, record = free_pose_tracks(self.shape, self.last, self.rng, self.fps, keys)
         self._append(tr, record.pop("kind"), **record)
         return self
 

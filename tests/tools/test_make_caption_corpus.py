@@ -273,3 +273,17 @@ def test_real_phrasing_paraphrases_keep_the_facts_with_real_subjects_and_tense(t
             _check_paraphrase_facts([w2])
     _run(tmp_path, "0:2", "--mix", "everyday", "--phrasing", "real")
     assert len(list(tmp_path.glob("day_*.npz"))) == 6
+
+
+def test_broad_mix_adds_free_poses_named_in_the_captions(tmp_path):
+    """`--mix broad` (brd_* files): the active mix with free poses; the windows that hold one
+    say "moves both arms around" (seeds 8 and 11 draw one), and the paraphrases keep it."""
+    wins = [w for s in (8, 11) for w in C.seed_windows(s, CFG, "broad")]
+    free = [w for w in wins if "moves both arms around" in w.text.split("\n")[0]]
+    assert len(free) >= 2
+    for w in free:
+        assert any(seg[0] == "free pose" for seg in w.meta["segments"])
+        assert all("arms" in p for p in w.text.split("\n")[1:])
+    _check_paraphrase_facts(free)
+    _run(tmp_path, "8:9", "--mix", "broad")
+    assert len(list(tmp_path.glob("brd_*.npz"))) == 3

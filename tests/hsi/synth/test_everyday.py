@@ -26,7 +26,8 @@ def test_a_programme_is_a_function_of_its_seed(programmes):
 def test_forty_seeds_draw_every_move(programmes):
     kinds = Counter(s["action"] for m in programmes for s in m.meta["segments"])
     missing = set(PHASE_TO_CAPTION) - set(kinds)
-    assert missing == {"run"}, missing  # the default mix does not run (ACTIVE_MIX does)
+    # the default mix does not run or pose freely (ACTIVE_MIX runs, BROAD_MIX does both)
+    assert missing == {"run", "free pose"}, missing
     assert sum(1 for m in programmes for s in m.meta["segments"]
                if s["action"] == "walk" and s.get("backward")) >= 1
 
