@@ -96,6 +96,11 @@ class CorpusConfig:
     cmu_window_every_s: float = 4.0  # one CMU window per this many seconds of take
     tries: int = 200
 
+    def __post_init__(self) -> None:
+        if self.phrasing not in ("engine", "real"):
+            raise ValueError(f"CorpusConfig.phrasing={self.phrasing!r}: expected 'engine' or "
+                             "'real'")
+
 
 def walk_speed(rng: np.random.Generator) -> float | None:
     """A pace for one walk: slow, the style's own (None), or fast."""
@@ -231,6 +236,8 @@ def caption_text(canonical: str, rng: np.random.Generator, cfg: CorpusConfig,
 
 def seed_windows(seed: int, cfg: CorpusConfig, mix: str = "classic") -> list[Motion]:
     """The captioned windows of one seed (module docstring); deterministic in `seed`."""
+    if mix not in PROGRAMMES:
+        raise ValueError(f"seed_windows: unknown mix {mix!r}; expected one of {list(PROGRAMMES)}")
     full = (synth_programme(seed, cfg.fps) if mix == "classic"
             else everyday_programme(seed, cfg.fps, MIXES[mix]))
     rng = np.random.default_rng([seed, 1])  # its own stream: the programme's draws stay put

@@ -62,13 +62,33 @@ def mirrored(joints: np.ndarray) -> np.ndarray:
     return out
 
 
+SPEEDS = (0.25, 4.0)  # the speed factors `write` takes (1 = the take as captured)
+
+
+def check_augment(speeds: tuple[float, ...], bodies: int) -> tuple[float, ...]:
+    """The distinct speed factors of `speeds`, in order; ValueError for a factor outside SPEEDS,
+    two factors that would share a file name, no factor at all, or a negative body count."""
+    out = tuple(dict.fromkeys(float(f) for f in speeds))
+    bad = [f for f in out if not SPEEDS[0] <= f <= SPEEDS[1]]  # NaN fails here too
+    if not out or bad:
+        raise ValueError(f"speed factor(s) {bad or list(speeds)}: expected one or more in "
+                         f"{SPEEDS[0]:g}-{SPEEDS[1]:g} (1 = the take as captured)")
+    tags = [f"{f:g}" for f in out]
+    if len(set(tags)) != len(tags):
+        raise ValueError(f"speed factors {list(out)} name the same files ({tags}); give "
+                         "factors that differ in their first 6 digits")
+    if isinstance(bodies, bool) or int(bodies) != bodies or bodies < 0:
+        raise ValueError(f"bodies={bodies!r}: expected a body-shape count >= 0")
+    return out
+
+
 def faster(joints: np.ndarray, fps: float, factor: float) -> np.ndarray:
     """Joints `(T, 22, 3)` at `fps` played `factor` times as fast, at `fps` again
-    (`Motion.resample` between the two rates): `round(T / factor)` frames or so."""
+    (`Motion.resample` between the two rates): about `T / factor` frames, float32 (the input
+    array itself at factor 1)."""
     from msq.motion import Motion
 
-    if not 0.25 <= factor <= 4.0:
-        raise ValueError(f"speed factor {factor}: expected 0.25-4 (1 = the take as captured)")
+    (factor,) = check_augment((factor,), 0)
     if factor == 1.0:
         return joints
     return Motion(joints, fps * factor).resample(fps).joints
@@ -79,8 +99,17 @@ def retargeted(joints: np.ndarray, lengths: np.ndarray) -> np.ndarray:
     direction, the path scales by the ratio of leg lengths (h3d263's `uniform_skeleton`), and the
     body is moved vertically so its lowest foot joint over the take is where the source's was."""
     from msq.representation.h3d263 import uniform_skeleton
-    from msq.skeleton import FEET
+    from msq.skeleton import FEET, NUM_JOINTS
 
+    lengths = np.asarray(lengths, dtype=np.float64)
+    joints = np.asarray(joints)
+    if joints.ndim != 3 or joints.shape[1:] != (NUM_JOINTS, 3) or len(joints) < 1:
+        raise ValueError(f"joints of shape {joints.shape}: expected (T, {NUM_JOINTS}, 3)")
+    if lengths.shape != (NUM_JOINTS,) or not np.isfinite(lengths).all() or (lengths[1:] <= 0
+                                                                              ).any():
+        raise ValueError(f"bone lengths of shape {lengths.shape}: expected ({NUM_JOINTS},) "
+                         "finite metres, > 0 for every bone (entry 0 unused)")
+    # (a zero-length source bone takes h3d263's y-up rest direction: CMU bones are never 0)
     out = uniform_skeleton(joints.astype(np.float64), lengths)
     out[..., 2] += joints[:, FEET, 2].min() - out[:, FEET, 2].min()
     return out
@@ -93,8 +122,7 @@ def write(root: Path, out: Path, speeds: tuple[float, ...] = (1.0,), bodies: int
     from hsi.synth.parametric_body import BodyShape
     from msq.motion import Motion
 
-    for f in speeds:
-        faster(np.zeros((8, 22, 3)), 30.0, f)  # refuse a bad factor before writing anything
+    speeds = check_augment(speeds, bodies)  # before writing anything
     out.mkdir(parents=True, exist_ok=True)
     rng = np.random.default_rng(seed)
     shapes = [BodyShape.sample(rng) for _ in range(bodies)]
@@ -170,11 +198,11 @@ def main() -> None:
         if not (Path(c) / "config.json").is_file():
             raise SystemExit(f"--checkpoint {c}: not a tokenizer folder (no config.json)")
     if args.what == "write":
-        bad = [f for f in args.speeds if not 0.25 <= f <= 4.0]
-        if bad or args.bodies < 0:
-            raise SystemExit(f"--speeds {args.speeds} / --bodies {args.bodies}: expected speed "
-                             "factors in 0.25-4 and a body count >= 0")
-        write(root, Path(args.out), tuple(args.speeds), args.bodies, args.seed)
+        try:
+            speeds = check_augment(tuple(args.speeds), args.bodies)
+        except ValueError as err:
+            ap.error(f"--speeds / --bodies: {err}")
+        write(root, Path(args.out), speeds, args.bodies, args.seed)
     else:
         measure(root, args.checkpoint)
 

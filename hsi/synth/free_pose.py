@@ -24,6 +24,7 @@ motion is C2 and its accelerations stay far below the quality bound. Per key pos
 from __future__ import annotations
 
 import math
+import numbers
 
 import numpy as np
 
@@ -48,8 +49,8 @@ REDRAWS = 12                # rounds of drawing again the key poses that bend an
 ELBOW_ACC_MAX = 60.0        # m/s^2: above it an elbow swings round (the quality bound is 110)
 
 
-def _spherical(shoulder: np.ndarray, wrist: np.ndarray, frame: dict, side: int
-               ) -> np.ndarray:
+def _spherical(shoulder: np.ndarray, wrist: np.ndarray, frame: dict[str, np.ndarray],
+               side: int) -> np.ndarray:
     """(elevation, azimuth, distance) `(3,)` of `wrist` about `shoulder` in the body frame."""
     outward = frame["left"] if side == 0 else -frame["left"]
     d = wrist - shoulder
@@ -59,7 +60,8 @@ def _spherical(shoulder: np.ndarray, wrist: np.ndarray, frame: dict, side: int
     return np.array([el, az, r])
 
 
-def _cartesian(shoulder: np.ndarray, sph: np.ndarray, frame: dict, side: int) -> np.ndarray:
+def _cartesian(shoulder: np.ndarray, sph: np.ndarray, frame: dict[str, np.ndarray], side: int
+               ) -> np.ndarray:
     """Wrist points `(T, 3)` of spherical tracks `(T, 3)` about `shoulder` `(T, 3)`."""
     outward = frame["left"] if side == 0 else -frame["left"]
     el, az, r = sph[:, 0:1], sph[:, 1:2], sph[:, 2:3]
@@ -73,9 +75,10 @@ def free_pose_tracks(shape: BodyShape, last: PoseTracks, rng: np.random.Generato
     """Tracks from the standing frame `last` (the first and last frames equal it) through
     `keys` random key poses (default 2-6, drawn), and the record {"kind": "free pose",
     "keys": n}."""
-    n = int(rng.integers(KEYS[0], KEYS[1] + 1)) if keys is None else int(keys)
-    if not 1 <= n <= 20:
+    if keys is not None and (isinstance(keys, bool) or not isinstance(keys, numbers.Integral)
+                             or not 1 <= keys <= 20):
         raise ValueError(f"free_pose_tracks: keys={keys!r}; expected 1-20 key poses")
+    n = int(rng.integers(KEYS[0], KEYS[1] + 1)) if keys is None else int(keys)
     frame, reach = body_frame(shape, last), arm_reach(shape)
     # key k is reached over [starts[k], starts[k] + moves[k]]; the way back to rest is last
     gaps = rng.uniform(*GAP_S, size=n + 1)
@@ -84,7 +87,8 @@ def free_pose_tracks(shape: BodyShape, last: PoseTracks, rng: np.random.Generato
     t, tr, wrists = standing_hold(last, float(starts[-1] + moves[-1] + 0.1), fps)
     spans = list(zip(starts, starts + moves, strict=True))
 
-    def keyed(start, draws) -> np.ndarray:  # rest -> draws[0..n-1] -> rest
+    def keyed(start: np.ndarray | float, draws: list) -> np.ndarray:
+        """`(T, *shape of start)`: rest -> draws[0..n-1] -> rest, over `spans`."""
         targets = [*draws, np.asarray(start, np.float64)]
         return track(t, start, [(a, b, g) for (a, b), g in zip(spans, targets, strict=True)])
 
@@ -125,12 +129,15 @@ def free_pose_tracks(shape: BodyShape, last: PoseTracks, rng: np.random.Generato
         # the IK's elbow pole (back and out) bends some arms the wrong way: draw again the key
         # pose each bad frame is on its way to or holding (the way back to rest: the last key)
         for s in (0, 1):
-            for k in set(np.searchsorted(starts, t[bad[:, s]], side="right") - 1):
-                draws[s][min(int(k), n - 1)] = draw()
-    else:  # rare: the arms that still bend wrongly stay at rest
-        for s in (0, 1):
+            # frames before the first key's start are the stand itself and never bad
+            keys_hit = np.searchsorted(starts, t[bad[:, s]], side="right") - 1
+            for k in set(np.clip(keys_hit, 0, n - 1).tolist()):
+                draws[s][k] = draw()
+    else:  # rare (not seen in 300 seeds): an arm that still bends wrongly keeps its rest pose
+        for s in (0, 1):  # about its moving shoulder, as it hangs in the standing frame
             if bad[:, s].any():
-                wrists[:, s] = frame["wrists"][s]
+                hang = np.broadcast_to(rest[s], (len(t), 3))
+                wrists[:, s] = _cartesian(shoulders[:, s], hang, frame, s)
     out = out.copy(wrist_targets=wrists)
     return out, {"kind": "free pose", "keys": n}
 

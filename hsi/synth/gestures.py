@@ -48,13 +48,15 @@ def body_frame(shape: BodyShape, last: PoseTracks) -> dict[str, np.ndarray]:
 
 
 def arm_reach(shape: BodyShape) -> float:
+    """Length (m) of an arm, upper arm plus forearm: the scale of every reach fraction."""
     return float(shape.lengths[18] + shape.lengths[20])
 
 
 def standing_hold(last: PoseTracks, seconds: float, fps: float
-           ) -> tuple[np.ndarray, PoseTracks, np.ndarray]:
-    """Frame times `(T,)` of a gesture lasting `seconds`, the standing frame held over them and
-    a copy of its wrist targets `(T, 2, 3)` to move."""
+                  ) -> tuple[np.ndarray, PoseTracks, np.ndarray]:
+    """Frame times `(T,)` of a move of the standing body lasting `seconds` (a gesture, a free
+    pose), the standing frame held over them and a copy of its wrist targets `(T, 2, 3)` to
+    move."""
     t = times(seconds, fps)
     tr = PoseTracks.concatenate([last] * len(t))
     if tr.wrist_targets is None:

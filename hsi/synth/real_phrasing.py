@@ -50,7 +50,18 @@ class Phrasing:
     """Shares measured on `sentences` descriptions: `subjects` ((subject, share), summing to 1
     over the descriptions that start with one of SUBJECTS), `progressive` (the share of those
     in the progressive, "<subject> is <verb>ing"), `joins` ((join, share) over the descriptions
-    that join clauses with one of JOINS)."""
+    holding one of the words of JOINS; the most specific counts, and a bare "and" is counted
+    wherever it stands, also between nouns, so the "and" share is an upper bound)."""
+
+    def __post_init__(self) -> None:
+        for name, pairs in (("subjects", self.subjects), ("joins", self.joins)):
+            known = SUBJECTS if name == "subjects" else tuple(JOINS)
+            if not pairs or any(k not in known or not v > 0 for k, v in pairs):
+                raise PhrasingError(f"Phrasing.{name}: expected (name, share > 0) pairs of "
+                                    f"{list(known)}, got {pairs!r}")
+        if not 0.0 <= self.progressive <= 1.0:
+            raise PhrasingError(f"Phrasing.progressive={self.progressive!r}: expected a share "
+                                "in [0, 1]")
 
     subjects: tuple[tuple[str, float], ...]
     progressive: float
@@ -102,7 +113,10 @@ class Phrasing:
                 raise PhrasingError(f"{path}: entry {key!r} has no list of annotations with a "
                                     "'text' string (the KIT-ML layout)")
             texts += [a["text"] for a in notes]
-        return cls.from_texts(texts)
+        try:
+            return cls.from_texts(texts)
+        except PhrasingError as err:
+            raise PhrasingError(f"{path}: {err}") from None
 
 
 def kitml_path(root: str | Path | None = None) -> Path:
@@ -112,11 +126,14 @@ def kitml_path(root: str | Path | None = None) -> Path:
     return data_root(root) / "text" / "kitml_annotations.json"
 
 
-@cache
 def load_phrasing(path: str | None = None) -> Phrasing:
-    """The phrasing of the KIT-ML file (default `kitml_path()`), measured once per process;
-    FileNotFoundError names the file when it is absent."""
-    file = Path(path) if path else kitml_path()
+    """The phrasing of the KIT-ML file (default `kitml_path()`, resolved at each call), measured
+    once per file and process; FileNotFoundError names the file when it is absent."""
+    return _measured(Path(path) if path else kitml_path())
+
+
+@cache
+def _measured(file: Path) -> Phrasing:
     if not file.is_file():
         raise FileNotFoundError(f"{file}: the real descriptions are not there (the data "
                                 "folder's text/kitml_annotations.json; set MSQ_HSI_DATA)")
@@ -128,8 +145,10 @@ def ing(verb: str) -> str:
     waves -> waving, punches -> punching, goes -> going."""
     if verb in ("goes", "does"):
         base = verb[:-2]
-    elif verb == "lies":
-        return "lying"
+    elif verb.endswith("ies") and len(verb) <= 5:  # lies, dies, ties: -ie verbs
+        return verb[:-3] + "ying"
+    elif verb.endswith("ies"):  # carries, hurries: -y verbs
+        base = verb[:-3] + "y"
     elif re.search(r"(ch|sh|x|ss)es$", verb):
         base = verb[:-2]
     elif verb.endswith("s"):
@@ -145,7 +164,8 @@ def ing(verb: str) -> str:
 
 def progressive(clauses: Sequence[str]) -> list[str]:
     """Clauses in the present simple -> the progressive: "is walking forward" first, then
-    "sitting down" (the "is" is not repeated); a clause that already starts with "is" stays."""
+    "sitting down" (the "is" is not repeated); the verb after an inner "and" too ("walks and
+    turns left" -> "walking and turning left"); a clause that starts with "is" stays."""
     out = []
     for i, clause in enumerate(clauses):
         verb, _, rest = clause.partition(" ")
@@ -153,6 +173,7 @@ def progressive(clauses: Sequence[str]) -> list[str]:
             out.append(clause)
             continue
         word = verb.rstrip(",;")
+        rest = re.sub(r"\band (\w+s)\b", lambda m: "and " + ing(m.group(1)), rest)
         form = ing(word) + verb[len(word):] + (f" {rest}" if rest else "")
         out.append(f"is {form}" if i == 0 else form)
     return out

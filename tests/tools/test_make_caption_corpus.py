@@ -110,7 +110,8 @@ def _check_paraphrase_facts(windows: list[Motion]) -> None:
                     == [x for x in p.split() if x.strip(".,") in numbers]), (canon, p)
             if "turns around" in canon:
                 assert any(x in p for x in ("turns around", "turns back", "turns round",
-                                            "the other way"))
+                                            "the other way", "turning around", "turning back",
+                                            "turning round"))
             for side in ("left", "right"):
                 assert (side in canon) == (side in p), (canon, p)
 
@@ -266,11 +267,7 @@ def test_real_phrasing_paraphrases_keep_the_facts_with_real_subjects_and_tense(t
     paras = [p for w in wins for p in w.text.split("\n")[1:]]
     assert paras and all(any(p.startswith(s + " ") for s in SUBJECTS) for p in paras)
     assert any(re.match(r"\w+( \w+)? is \w+ing\b", p) for p in paras)
-    for w in wins:  # the facts check of the engine's paraphrases, the turn words aside
-        canon, *rest = w.text.split("\n")
-        w2 = w.copy(text="\n".join([canon, *(p for p in rest if "turning" not in p)]))
-        if len(w2.text.split("\n")) > 1:
-            _check_paraphrase_facts([w2])
+    _check_paraphrase_facts(wins)
     _run(tmp_path, "0:2", "--mix", "everyday", "--phrasing", "real")
     assert len(list(tmp_path.glob("day_*.npz"))) == 6
 

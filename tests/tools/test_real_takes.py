@@ -52,7 +52,7 @@ def test_a_faster_take_keeps_its_poses_and_moves_faster(cmu_dir):
     speed = path(j) / (len(j) / 30.0)
     np.testing.assert_allclose(path(fast) / (len(fast) / 30.0), 1.25 * speed, rtol=0.03)
     np.testing.assert_allclose(path(slow) / (len(slow) / 30.0), 0.8 * speed, rtol=0.03)
-    with pytest.raises(ValueError, match="speed factor 0.1: expected 0.25-4"):
+    with pytest.raises(ValueError, match=r"factor\(s\) \[0.1\]: expected one or more in 0.25"):
         real_takes.faster(j, 30.0, 0.1)
 
 
@@ -80,6 +80,20 @@ def test_write_adds_speeds_and_bodies(cmu_dir, tmp_path):
     assert n == len(names) == 56 * 4
     assert {"cmu_131_01", "cmu_131_01_x1.25", "cmu_131_01_body0",
             "cmu_131_01_mirror_x1.25_body0"} <= names
-    with pytest.raises(ValueError, match="speed factor 9"):
-        real_takes.write(cmu_dir, tmp_path / "bad", speeds=(9.0,))
+    for speeds, bodies, match in [((9.0,), 0, r"speed factor\(s\) \[9.0\]"),
+                                  ((), 0, "expected one or more"),
+                                  ((1.25, 1.2500001), 0, "name the same files"),
+                                  ((1.0,), -1, "bodies=-1")]:
+        with pytest.raises(ValueError, match=match):
+            real_takes.write(cmu_dir, tmp_path / "bad", speeds=speeds, bodies=bodies)
     assert not (tmp_path / "bad").exists()
+    assert real_takes.check_augment((1.0, 1.0, 0.8), 0) == (1.0, 0.8)  # written once
+
+
+def test_retarget_refuses_bad_bones():
+    j = np.zeros((4, 22, 3))
+    for lengths in (np.ones(21), np.zeros(22) + np.r_[0, np.zeros(21)], np.full(22, np.nan)):
+        with pytest.raises(ValueError, match="bone lengths of shape"):
+            real_takes.retargeted(j, lengths)
+    with pytest.raises(ValueError, match=r"joints of shape \(4, 24, 3\)"):
+        real_takes.retargeted(np.zeros((4, 24, 3)), np.ones(22))

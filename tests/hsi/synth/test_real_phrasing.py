@@ -58,7 +58,8 @@ def test_the_kitml_layout_is_read_and_bad_files_are_named(tmp_path: Path) -> Non
     ("walks", "walking"), ("sits", "sitting"), ("lies", "lying"), ("waves", "waving"),
     ("punches", "punching"), ("goes", "going"), ("boxes", "boxing"), ("claps", "clapping"),
     ("squats", "squatting"), ("rises", "rising"), ("stays", "staying"), ("sidesteps",
-                                                                         "sidestepping")])
+                                                                         "sidestepping"),
+    ("ties", "tying"), ("carries", "carrying")])
 def test_ing_forms(verb: str, form: str) -> None:
     assert ing(verb) == form
 
@@ -89,6 +90,23 @@ def test_progressive_of_every_engine_rewording() -> None:
                "jumping", "leaping", "hopping", "is"}
     assert forms <= english, sorted(forms - english)
     assert len(forms) >= 20
+
+
+def test_progressive_turns_the_verb_after_an_inner_and_too() -> None:
+    assert progressive(["hops twice and turns left", "walks forward and turns to the left"]) \
+        == ["is hopping twice and turning left", "walking forward and turning to the left"]
+
+
+def test_bad_shares_and_a_file_too_thin_to_measure_are_named(tmp_path: Path) -> None:
+    with pytest.raises(PhrasingError, match="Phrasing.joins: expected"):
+        Phrasing((("a person", 1.0),), 0.2, (("or", 1.0),), 1)
+    with pytest.raises(PhrasingError, match="Phrasing.subjects: expected"):
+        Phrasing((("a person", 0.0),), 0.2, (("and", 1.0),), 1)
+    with pytest.raises(PhrasingError, match="progressive=1.5"):
+        Phrasing((("a person", 1.0),), 1.5, (("and", 1.0),), 1)
+    (tmp_path / "thin.json").write_text(json.dumps({"1": {"annotations": [{"text": "x"}]}}))
+    with pytest.raises(PhrasingError, match=r"thin.json: 1 description\(s\)"):
+        Phrasing.from_kitml(tmp_path / "thin.json")
 
 
 def test_real_paraphrases_keep_the_facts() -> None:
