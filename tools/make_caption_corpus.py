@@ -6,11 +6,11 @@
     python tools/make_caption_corpus.py --out outputs/captions/train --seeds 2000:2600 --mix active
 
 Each seed builds one compound programme with `hsi.synth.sequence.MotionSequence`: with `--mix
-classic` (the default, `seed_*` files) walks at a slow, normal or fast pace, idles, sit down /
-stand up on a chair, lie down / get up on a bed; with `--mix everyday` (`day_*` files)
-`hsi.synth.everyday.everyday_programme` (circles, arcs, walking backwards, side steps, turns on
-the spot, waving, raising the arms, pointing, clapping, punching, squats, picking up, jumps,
-sitting, lying); `--mix active` (`act_*` files) the same with runs (`ACTIVE_MIX`); `--mix broad`
+classic` (the default, `seed_*` files; `hsi.synth.classic`) walks at a slow, normal or fast pace,
+idles, sit down / stand up on a chair, lie down / get up on a bed; with `--mix everyday`
+(`day_*` files) `hsi.synth.everyday.everyday_programme` (circles, arcs, walking backwards,
+side steps, turns on the spot, waving, raising the arms, pointing, clapping, punching, squats,
+picking up, jumps, sitting, lying); `--mix active` (`act_*` files) the same with runs (`ACTIVE_MIX`); `--mix broad`
 (`brd_*` files) the active mix with free poses (`BROAD_MIX`, `hsi.synth.free_pose`). It cuts
 `windows_per_seed` windows of 2.0-9.7 s from it (random lengths and places, so some overlap).
 A window is captioned from itself: the synthesis phases are clipped to the window, mapped
@@ -51,6 +51,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 from make_motion_corpus import parse_seeds  # noqa: E402
 
+from hsi.synth.classic import synth_programme  # noqa: E402
 from hsi.synth.everyday import (  # noqa: E402
     ACTIVE_MIX,
     BROAD_MIX,
@@ -58,11 +59,8 @@ from hsi.synth.everyday import (  # noqa: E402
     everyday_programme,
 )
 from hsi.synth.language import describe_motion  # noqa: E402
-from hsi.synth.parametric_body import BodyShape  # noqa: E402
 from hsi.synth.paraphrase import paraphrases  # noqa: E402
 from hsi.synth.segments import Segment, trunk_tilt  # noqa: E402
-from hsi.synth.sequence import MotionSequence  # noqa: E402
-from hsi.synth.supports import free_support  # noqa: E402
 from msq.motion import Motion  # noqa: E402
 from msq_hsi.atomic import write_atomic  # noqa: E402
 from msq_hsi.paths import data_root  # noqa: E402
@@ -100,47 +98,6 @@ class CorpusConfig:
         if self.phrasing not in ("engine", "real"):
             raise ValueError(f"CorpusConfig.phrasing={self.phrasing!r}: expected 'engine' or "
                              "'real'")
-
-
-def walk_speed(rng: np.random.Generator) -> float | None:
-    """A pace for one walk: slow, the style's own (None), or fast."""
-    pace = rng.choice(["slow", "normal", "fast"], p=[0.25, 0.5, 0.25])
-    return (float(rng.uniform(0.38, 0.55)) if pace == "slow" else
-            float(rng.uniform(1.8, 2.1)) if pace == "fast" else None)
-
-
-def synth_programme(seed: int, fps: float = 30.0) -> Motion:
-    """One seeded compound motion of 2-4 phases (module docstring); a planner refusal for the
-    seed drops the phase that failed and keeps what was built before it."""
-    rng = np.random.default_rng(seed)
-    shape = BodyShape.sample(rng)
-    seq = MotionSequence(shape, rng, start_yaw=float(rng.uniform(-math.pi, math.pi)), fps=fps)
-    for _ in range(int(rng.integers(2, 5))):
-        here = seq.last.ankles[0].mean(0)[:2]
-        kind = str(rng.choice(["walk", "sit", "lie", "hold"], p=[.45, .3, .13, .12]))
-        speed = walk_speed(rng)
-        saved = (list(seq.parts), list(seq.segments), seq.state, seq.plan)
-        try:
-            if kind == "walk":
-                ang = rng.uniform(-math.pi, math.pi)
-                # a fast walk only reaches its pace on a long path (walk.effective_speed)
-                dist = rng.uniform(1.0, 4.0) if speed is None or speed < 1 else rng.uniform(5, 9)
-                seq.walk_to(here + dist * np.array([math.cos(ang), math.sin(ang)]), speed)
-            elif kind == "hold":
-                seq.hold(float(rng.uniform(0.8, 2.5)))
-            else:
-                sup = free_support(rng, here, kind)
-                seq.walk_to_support(sup, action=kind, speed=speed)
-                if kind == "sit":
-                    seq.sit_down(sup, hold_s=float(rng.uniform(0.5, 3.0))).stand_up()
-                else:
-                    seq.lie_down(sup, hold_s=float(rng.uniform(0.5, 2.5))).get_up()
-        except Exception:  # noqa: BLE001 (planner refusal: roll the phase back, go on)
-            seq.parts, seq.segments, seq.state, seq.plan = saved
-    if not seq.segments:
-        seq.hold(float(rng.uniform(2.0, 4.0)))
-    m = seq.motion()
-    return m.copy(meta=dict(m.meta, seed=int(seed)))
 
 
 def phase_spans(meta_segments: list[dict], num_frames: int) -> list[tuple[str, int, int, str]]:
