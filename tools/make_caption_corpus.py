@@ -10,8 +10,9 @@ classic` (the default, `seed_*` files; `hsi.synth.classic`) walks at a slow, nor
 idles, sit down / stand up on a chair, lie down / get up on a bed; with `--mix everyday`
 (`day_*` files) `hsi.synth.everyday.everyday_programme` (circles, arcs, walking backwards,
 side steps, turns on the spot, waving, raising the arms, pointing, clapping, punching, squats,
-picking up, jumps, sitting, lying); `--mix active` (`act_*` files) the same with runs (`ACTIVE_MIX`); `--mix broad`
-(`brd_*` files) the active mix with free poses (`BROAD_MIX`, `hsi.synth.free_pose`). It cuts
+picking up, jumps, sitting, lying); `--mix active` (`act_*` files) the same with runs
+(`ACTIVE_MIX`); `--mix broad` (`brd_*` files) the active mix with free poses (`BROAD_MIX`,
+`hsi.synth.free_pose`). It cuts
 `windows_per_seed` windows of 2.0-9.7 s from it (random lengths and places, so some overlap).
 A window is captioned from itself: the synthesis phases are clipped to the window, mapped
 to the caption vocabulary (`SYNTH_TO_CAPTION`) and handed to
