@@ -31,7 +31,12 @@ import numpy as np
 from hsi.synth.gestures import arm_reach, body_frame, standing_hold
 from hsi.synth.keys import track
 from hsi.synth.parametric_body import BodyShape, PoseTracks, assemble
-from hsi.synth.quality import ELBOW_MAX_DEG, HYPEREXTENSION_TOL_DEG, elbow_flexion
+from hsi.synth.quality import (
+    ELBOW_MAX_DEG,
+    HYPEREXTENSION_TOL_DEG,
+    accelerations,
+    elbow_flexion,
+)
 
 ELEVATION = (-75.0, 80.0)   # degrees from horizontal (-90 = hanging)
 AZIMUTH = (-30.0, 100.0)    # degrees from forward towards the arm's own side
@@ -122,8 +127,8 @@ def free_pose_tracks(shape: BodyShape, last: PoseTracks, rng: np.random.Generato
         bad = (elbow < -HYPEREXTENSION_TOL_DEG) | (elbow > ELBOW_MAX_DEG)
         # where the reach passes the pole's line the IK swings the elbow round in a frame or
         # two: an elbow acceleration far above the wrists' smooth arcs says so
-        acc = np.linalg.norm(np.diff(joints[:, [18, 19]], 2, axis=0), axis=-1) * fps * fps
-        bad[1:-1] |= acc > ELBOW_ACC_MAX
+        for s in (0, 1):
+            bad[1:-1, s] |= accelerations(joints[:, [18 + s]], fps) > ELBOW_ACC_MAX
         if not bad.any():
             break
         # the IK's elbow pole (back and out) bends some arms the wrong way: draw again the key

@@ -8,6 +8,7 @@ seeded, so a captioned corpus can carry several texts per motion without changin
 from __future__ import annotations
 
 import re
+from collections.abc import Callable
 
 import numpy as np
 
@@ -170,14 +171,21 @@ def join_clauses(clauses: list[str], rng: np.random.Generator) -> str:
     return ", ".join(clauses[:-1]) + ", and then " + clauses[-1]
 
 
-def paraphrases(caption: str, rng: np.random.Generator, count: int) -> list[str]:
-    """Up to `count` distinct rewordings of `caption` that differ from it (seeded)."""
-    _, clauses = split_clauses(caption)
+def distinct_rewordings(caption: str, count: int, make: Callable[[], str]) -> list[str]:
+    """Up to `count` distinct texts of `make()` that differ from `caption`, in 8 x `count`
+    tries at most (a caption with few wordings gives fewer)."""
     out: list[str] = []
     for _ in range(8 * count):
         if len(out) == count:
             break
-        text = f"{_pick(SUBJECTS, rng)} {join_clauses([reword(c, rng) for c in clauses], rng)}."
+        text = make()
         if text != caption and text not in out:
             out.append(text)
     return out
+
+
+def paraphrases(caption: str, rng: np.random.Generator, count: int) -> list[str]:
+    """Up to `count` distinct rewordings of `caption` that differ from it (seeded)."""
+    _, clauses = split_clauses(caption)
+    return distinct_rewordings(caption, count, lambda: f"{_pick(SUBJECTS, rng)} "
+                               f"{join_clauses([reword(c, rng) for c in clauses], rng)}.")

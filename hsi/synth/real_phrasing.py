@@ -24,7 +24,7 @@ from pathlib import Path
 
 import numpy as np
 
-from hsi.synth.paraphrase import reword, split_clauses
+from hsi.synth.paraphrase import distinct_rewordings, reword, split_clauses
 
 #: well-formed subjects people use (misspellings such as "a peron" and bare "human" are left out)
 SUBJECTS = ("a person", "a human", "someone", "the person", "somebody", "a man", "the human",
@@ -190,16 +190,13 @@ def real_paraphrases(caption: str, rng: np.random.Generator, count: int,
     each clause reworded (`paraphrase.reword`), then a subject, a tense and a join drawn with
     `phrasing`'s shares (seeded)."""
     _, clauses = split_clauses(caption)
-    out: list[str] = []
-    for _ in range(8 * count):
-        if len(out) == count:
-            break
+
+    def make() -> str:
         words = [reword(c, rng) for c in clauses]
         if rng.random() < phrasing.progressive:
             words = progressive(words)
         join = JOINS[_draw(phrasing.joins, rng)] if len(words) > 1 else ""
         body = ", ".join(words[:-1]) + join + words[-1] if len(words) > 1 else words[0]
-        text = f"{_draw(phrasing.subjects, rng)} {body}."
-        if text != caption and text not in out:
-            out.append(text)
-    return out
+        return f"{_draw(phrasing.subjects, rng)} {body}."
+
+    return distinct_rewordings(caption, count, make)
