@@ -10,8 +10,8 @@ length the bundle's estimator predicts, placed at the plan's start pose: the fir
 pelvis over the start point, facing the start yaw, on the floor (h3d263 motions start on it).
 
 Options (`job.options`): checkpoint (the bundle folder), steps, cfg, temperature, top_k,
-precision, root ("trajectory" | "generated"), redraw_rounds. Bundles are loaded once per
-process and folder.
+precision, root ("trajectory" | "tokens" | "generated"), pelvis_tokens ("fit" | "encode"),
+redraw_rounds. Bundles are loaded once per process and folder.
 """
 
 from __future__ import annotations
@@ -134,6 +134,7 @@ def control(job: GenerationJob) -> list[Motion]:
     motions = control_batch(gen, plan.pelvis, job.grounding.motion_text, num=job.samples,
                             seed=job.seed, heading=plan.yaw,
                             root=job.options.get("root", "trajectory"),
+                            pelvis_tokens=job.options.get("pelvis_tokens", "fit"),
                             redraw_frames=job.frame_hook,
                             redraw_rounds=int(job.options.get("redraw_rounds", 1)),
                             **sampling(job.options))

@@ -79,6 +79,7 @@ class PipelineConfig:
     top_k: int | None = None
     precision: str = "fp32"
     root: str = "trajectory"
+    pelvis_tokens: str = "fit"
     planner_options: dict[str, Any] = field(default_factory=dict)
     hook_options: dict[str, dict[str, Any]] = field(default_factory=dict)
     scene_options: dict[str, Any] = field(default_factory=dict)
@@ -100,9 +101,12 @@ class PipelineConfig:
         if self.start is not None and (len(self.start) != 2 or not np.isfinite(
                 np.asarray(self.start, dtype=np.float64)).all()):
             raise PipelineError(f"start={self.start}: expected [x, y] in metres")
-        if self.root not in ("trajectory", "generated"):
-            raise PipelineError(f"root={self.root!r}: expected one of ['trajectory', "
-                                "'generated']")
+        from msq.task_configs import PELVIS_TOKENS, ROOTS
+
+        for key, allowed in (("root", ROOTS), ("pelvis_tokens", PELVIS_TOKENS)):
+            if getattr(self, key) not in allowed:
+                raise PipelineError(f"{key}={getattr(self, key)!r}: expected one of "
+                                    f"{list(allowed)}")
         if self.follow not in ("none", "plan"):
             raise PipelineError(f"follow={self.follow!r}: expected one of ['none', 'plan']")
         if self.guide not in (None, "all", "scene", "text"):
@@ -122,7 +126,8 @@ class PipelineConfig:
                 "steps": self.steps,
                 "cfg": self.cfg,
                 "temperature": self.temperature, "top_k": self.top_k,
-                "precision": self.precision, "root": self.root}
+                "precision": self.precision, "root": self.root,
+                "pelvis_tokens": self.pelvis_tokens}
 
 
 @dataclass

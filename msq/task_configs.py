@@ -11,6 +11,9 @@ from dataclasses import dataclass
 from msq_hsi.paths import checkpoint_path
 
 PRECISIONS = ("fp32", "bf16")  # msq.sampling.PRECISIONS (checked equal in the tests)
+HEADINGS = ("travel", "none")                       # msq.tasks.control heading=
+ROOTS = ("generated", "trajectory", "tokens")       # msq.tasks.control root=
+PELVIS_TOKENS = ("fit", "encode")                   # msq.tasks.control pelvis_tokens=
 
 
 @dataclass
@@ -46,7 +49,9 @@ class ControlConfig(SamplingConfig):
     text: str | None = None     # optional description
     length: int | None = None   # frames >= T (padding beyond the trajectory); None = T
     heading: str = "travel"     # travel (root faces where the pelvis goes) | none (root rotation 0)
-    root: str = "trajectory"    # trajectory (pelvis follows exactly) | generated (decoded root)
+    root: str = "trajectory"    # trajectory (pelvis follows exactly) | tokens | generated
+    pelvis_tokens: str = "fit"  # fit (pelvis tokens fitted to the path) | encode (encoder's ids)
+    fit_iters: int = 40         # fitting steps (pelvis_tokens=fit)
 
 
 @dataclass
@@ -56,6 +61,8 @@ class InpaintConfig(SamplingConfig):
     text: str | None = None     # optional description
     keep: float | None = None   # temporal modes: fraction of frames kept (default 0.3)
     fps: float | None = None    # the source's frame rate when its file stores none
+    fit_iters: int = 100        # steps fitting the generated tokens to the kept part (0 = none)
+    fit_reg: float = 0.1        # how strongly that fit holds the generated part as sampled
 
 
 @dataclass

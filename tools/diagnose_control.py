@@ -7,7 +7,10 @@ Rows (mean pelvis error over frames, cm; ground-truth rows in the representation
 frame, control rows in the asked frame, as `msq.tasks.control` measures them):
 - what the tokens can carry: the tokenizer's reconstruction of the real motion (all its
   tokens), and of the trajectory features control builds (the path on the mean pose);
-- how the path becomes fixed tokens: control with heading travel / none / the real facing;
+- how the path becomes fixed tokens: control with heading travel / none / the real facing (the
+  encoder's pelvis ids), and with the pelvis ids fitted to the path (`msq.tasks.token_fit`):
+  their root when all scales are decoded, and the root the pelvis scale itself decodes to
+  (`root=tokens`, what control reports as the tokens alone);
 - what the transformer does with fixed tokens: the real motion's scale-1 (and scale 1-2) tokens
   fixed, the rest generated;
 - the sampler: best of 8 draws by the tokens' own error, 3 redraw rounds of the frames more
@@ -92,8 +95,13 @@ def main(argv: list[str] | None = None) -> None:
         for label, heading in (("travel", "travel"), ("none", "none"),
                                ("the real facing", np.unwrap(facing(ref)))):
             m = control_batch(gen, traj, text, seed=i, root="generated", cfg_scale=args.cfg,
-                              heading=heading)[0]
+                              heading=heading, pelvis_tokens="encode")[0]
             add(f"control, heading {label}", m.meta["generated_pelvis_error_cm"])
+        m = control_batch(gen, traj, text, seed=i, root="generated", cfg_scale=args.cfg)[0]
+        add("control travel, fitted pelvis tokens: the root all scales decode to",
+            m.meta["generated_pelvis_error_cm"])
+        add("control travel, fitted pelvis tokens: the root the pelvis scale decodes to "
+            "(root=tokens)", m.meta["tokens_pelvis_error_cm"])
         cond = text_condition(gen, [text])[0]
         counts = token_counts(gen, [frames])
         for n in (1, 2):
@@ -105,7 +113,7 @@ def main(argv: list[str] | None = None) -> None:
             add(f"real scale{'s 1-2' if n == 2 else ' 1'} tokens fixed, the rest generated",
                 path_error(ids, frames, ref))
         best = control_batch(gen, traj, text, num=8, seed=i, root="generated",
-                             cfg_scale=args.cfg)
+                             cfg_scale=args.cfg, pelvis_tokens="encode")
         add("control travel, best of 8 draws", min(m.meta["generated_pelvis_error_cm"]
                                                    for m in best))
 
@@ -113,12 +121,13 @@ def main(argv: list[str] | None = None) -> None:
             return [np.linalg.norm(m.joints[:, 0] - traj, axis=1) > 0.10 for m in motions]
 
         m = control_batch(gen, traj, text, seed=i, root="generated", cfg_scale=args.cfg,
-                          redraw_frames=off_path, redraw_rounds=3)[0]
+                          redraw_frames=off_path, redraw_rounds=3, pelvis_tokens="encode")[0]
         add("control travel, 3 redraw rounds of frames > 10 cm off",
             m.meta["generated_pelvis_error_cm"])
         # two passes: the first output with the asked ground path written back, re-encoded;
         # its scale-1 tokens fixed (a path the tokenizer itself wrote), the rest drawn again
-        first = control_batch(gen, traj, text, seed=i, root="generated", cfg_scale=args.cfg)[0]
+        first = control_batch(gen, traj, text, seed=i, root="generated", cfg_scale=args.cfg,
+                              pelvis_tokens="encode")[0]
         back = decode_features(gen, [torch.as_tensor(x)[None] for x in first.meta["ids"]],
                                [frames])[0].numpy()
         back[:, list(rep.integrated_channels)] = tf[:, list(rep.integrated_channels)]

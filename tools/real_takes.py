@@ -4,6 +4,7 @@ mirror images) as Motion NPZ, and measure a tokenizer's reconstruction on the he
     python tools/real_takes.py write --out outputs/corpus/real_train
     python tools/real_takes.py write --out outputs/corpus/real_aug --speeds 1 0.8 1.25 --bodies 2
     python tools/real_takes.py measure --checkpoint checkpoints/msq-h3d263
+    python tools/real_takes.py control --checkpoint checkpoints/msq-t2m
 
 Augmentation (`write`): every training take and its mirror image, at each `--speeds` factor
 (played that much faster: 0.8 is slower; the poses are the take's, their timing is not), each
@@ -18,7 +19,11 @@ test) and one ASF/AMC take per subject, 01_05 (playground), 02_04 (subject 02's 
 03_03 (uneven terrain). `measure` cuts each held-out take into 120-frame windows at 20 fps
 (stride 60) and prints, per take and overall, the root-aligned MPJPE (mm) of the tokenizer's
 round trip (`msq.train.evaluate.reconstruct_motion`: joints decoded from the window's own
-tokens).
+tokens). `control` (a generator bundle) runs trajectory control along each held-out window's
+own pelvis path (no text, cfg 4, seed = the window's index) with the encoder's and with the
+fitted pelvis tokens (`msq.tasks.token_fit`), and prints the MSQ(1, 1) path error of those
+tokens and the tokens-alone pelvis error of the output (root=tokens), in cm, the fitted one also
+split into its ground-plane and height parts.
 """
 
 from __future__ import annotations
@@ -176,17 +181,59 @@ def measure(root: Path, checkpoints: list[str]) -> None:
           + " | ".join(f"{np.mean(v):.1f}" for v in pooled.values()) + " |")
 
 
+def control_paths(root: Path, checkpoint: str, fit_iters: int = 40) -> None:
+    import time
+
+    import torch
+
+    from msq.tasks.control import control
+    from msq.transformer_io import load_generator
+
+    torch.set_num_threads(2)
+    gen = load_generator(checkpoint)
+    all_takes, start = takes(root), time.perf_counter()
+    print(f"command: python tools/real_takes.py control --checkpoint {checkpoint} "
+          f"--fit-iters {fit_iters}")
+    print("| take | windows | path tokens, encoded | fitted | tokens alone, encoded | fitted | "
+          "fitted: horizontal | fitted: height |")
+    print("|---|---|---|---|---|---|---|---|")
+    pooled: list[list[float]] = []
+    for name in HELD_BVH + HELD_AMC:
+        m = all_takes[name].resample(20.0)
+        rows = []
+        for k, s in enumerate(range(0, max(len(m.joints) - WINDOW, 0) + 1, STRIDE)):
+            path = m.joints[s:s + WINDOW, 0].astype(np.float64)
+            row = []
+            for how in ("encode", "fit"):
+                out, err = control(gen, path, None, cfg_scale=4.0, seed=k, root="tokens",
+                                   pelvis_tokens=how, fit_iters=fit_iters)
+                fit = out.meta.get("pelvis_fit_cm", [np.nan, np.nan])
+                off = (out.joints[:, 0] - path) * 100.0
+                row.append((fit[0], fit[1], err, np.linalg.norm(off[:, :2], axis=1).mean(),
+                            np.abs(off[:, 2]).mean()))
+            rows.append([row[1][0], row[1][1], row[0][2], row[1][2], row[1][3], row[1][4]])
+        pooled += rows
+        print(f"| {name} | {len(rows)} | " + " | ".join(f"{v:.1f}" for v in np.mean(rows, 0))
+              + " |")
+    print(f"| all | {len(pooled)} | " + " | ".join(f"{v:.1f}" for v in np.mean(pooled, 0))
+          + f" |\n({time.perf_counter() - start:.0f} s; 2 threads)")
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    ap.add_argument("what", choices=["write", "measure"])
+    ap.add_argument("what", choices=["write", "measure", "control"])
     ap.add_argument("--root", default=None, help="the CMU folder (default ../shared/data/cmu)")
     ap.add_argument("--out", default="outputs/corpus/real_train")
-    ap.add_argument("--checkpoint", nargs="+", default=["checkpoints/msq-h3d263"])
+    ap.add_argument("--checkpoint", nargs="+", default=None,
+                    help="measure: tokenizer folders (default checkpoints/msq-h3d263); "
+                    "control: one generator bundle (default checkpoints/msq-t2m)")
     ap.add_argument("--speeds", nargs="+", type=float, default=[1.0],
                     help="write: speed factors of every take (1 = as captured)")
     ap.add_argument("--bodies", type=int, default=0,
                     help="write: also retarget every variant onto this many body shapes")
     ap.add_argument("--seed", type=int, default=0, help="write: seed of the body shapes")
+    ap.add_argument("--fit-iters", type=int, default=40,
+                    help="control: fitting steps of the pelvis tokens")
     args = ap.parse_args()
     from msq_hsi.paths import data_root
 
@@ -194,17 +241,25 @@ def main() -> None:
     if not root.is_dir() or not (root / "asfamc").is_dir():
         raise SystemExit(f"{root}: not found, or without asfamc/; the real CMU takes are needed "
                          "(../shared/data/cmu)")
-    for c in args.checkpoint if args.what == "measure" else ():
+    default = "checkpoints/msq-t2m" if args.what == "control" else "checkpoints/msq-h3d263"
+    checkpoints = args.checkpoint or [default]
+    if args.what == "control" and len(checkpoints) != 1:
+        ap.error("control: give one --checkpoint (a generator bundle)")
+    for c in checkpoints if args.what != "write" else ():
         if not (Path(c) / "config.json").is_file():
-            raise SystemExit(f"--checkpoint {c}: not a tokenizer folder (no config.json)")
+            raise SystemExit(f"--checkpoint {c}: not a model folder (no config.json)")
     if args.what == "write":
         try:
             speeds = check_augment(tuple(args.speeds), args.bodies)
         except ValueError as err:
             ap.error(f"--speeds / --bodies: {err}")
         write(root, Path(args.out), speeds, args.bodies, args.seed)
+    elif args.what == "control":
+        if args.fit_iters < 0:
+            ap.error(f"--fit-iters {args.fit_iters}: expected a number of steps >= 0")
+        control_paths(root, checkpoints[0], args.fit_iters)
     else:
-        measure(root, args.checkpoint)
+        measure(root, checkpoints)
 
 
 if __name__ == "__main__":

@@ -163,6 +163,7 @@ def scene(job: GenerationJob) -> list[Motion]:
         motions = control_batch(gen, plan.pelvis, said.motion_text, num=job.samples,
                                 seed=job.seed, heading=plan.yaw,
                                 root=job.options.get("root", "trajectory"),
+                                pelvis_tokens=job.options.get("pelvis_tokens", "fit"),
                                 redraw_frames=job.frame_hook, redraw_rounds=rounds,
                                 condition=cond, **opts)
         return [m.copy(meta=dict(m.meta, **meta)) for m in motions]

@@ -175,22 +175,30 @@ def control_section(gen, ev, held: HeldOut, cfg: TasksEvalConfig) -> dict[str, A
     n = len(held.texts)
     bar, runs = _bar(cfg.task_runs * n, "control", cfg.progress), []
     for r in range(cfg.task_runs):
-        joints, errs, generated = [], [], []
+        joints, errs, generated, by_tokens, fitted = [], [], [], [], []
         for i in range(n):
             motion, err = control(gen, held.joints[i][:, 0], held.texts[i],
                                   heading=cfg.control_heading, root=cfg.control_root,
+                                  pelvis_tokens=cfg.control_pelvis_tokens,
+                                  fit_iters=cfg.control_fit_iters,
                                   **cfg.sampling((cfg.seed + r) * 100_003 + i))
             joints.append(motion.joints)
             errs.append(err)
             generated.append(motion.meta["generated_pelvis_error_cm"])
+            by_tokens.append(motion.meta["tokens_pelvis_error_cm"])
+            fitted.append(motion.meta.get("pelvis_fit_cm", [np.nan, np.nan]))
             bar.update()
         row = _score_outputs(ev, joints, held.texts, held, cfg, cfg.seed + r)
         row["pelvis_error_cm"] = float(np.mean(errs))
         row["generated_pelvis_error_cm"] = float(np.mean(generated))
+        row["tokens_pelvis_error_cm"] = float(np.mean(by_tokens))
+        row["pelvis_encoded_cm"], row["pelvis_fitted_cm"] = (float(v) for v in
+                                                             np.mean(fitted, axis=0))
         runs.append(row)
     bar.close()
     return {"rows": {"ours": _over_runs(runs)}, "n": n, "runs": cfg.task_runs,
-            "heading": cfg.control_heading, "root": cfg.control_root}
+            "heading": cfg.control_heading, "root": cfg.control_root,
+            "pelvis_tokens": cfg.control_pelvis_tokens, "fit_iters": cfg.control_fit_iters}
 
 
 def inpaint_section(gen, ev, held: HeldOut, cfg: TasksEvalConfig) -> dict[str, Any]:
@@ -205,11 +213,14 @@ def inpaint_section(gen, ev, held: HeldOut, cfg: TasksEvalConfig) -> dict[str, A
     for mode in INPAINT_MODES:
         runs = []
         for r in range(cfg.task_runs):
-            joints, texts, errs, tokens, seams, skip = [], [], [], [], [], 0
+            joints, texts, errs, seams, skip = [], [], [], [], 0
+            kept: dict[str, list[float]] = {k: [] for k in ("tokens", "sampled", "tokenizer")}
             for i in range(n):
                 src = Motion(held.joints[i], gen.tokenizer.fps, text=held.texts[i])
                 try:
                     motion, err = inpaint(gen, src, mode, text=held.texts[i],
+                                          fit_iters=cfg.inpaint_fit_iters,
+                                          fit_reg=cfg.inpaint_fit_reg,
                                           **cfg.sampling((cfg.seed + r) * 100_003 + i))
                 except TaskError:
                     skip += 1
@@ -217,7 +228,8 @@ def inpaint_section(gen, ev, held: HeldOut, cfg: TasksEvalConfig) -> dict[str, A
                     joints.append(motion.joints)
                     texts.append(held.texts[i])
                     errs.append(err)
-                    tokens.append(motion.meta["tokens_kept_error_mm"])
+                    for k, values in kept.items():
+                        values.append(motion.meta[f"{k}_kept_error_mm"])
                     seams.append(motion.meta["seam_step_mm"] or float("nan"))
                 bar.update()
             if len(joints) < 2:
@@ -225,13 +237,15 @@ def inpaint_section(gen, ev, held: HeldOut, cfg: TasksEvalConfig) -> dict[str, A
                                  "inpainted; the table needs at least 2")
             row = _score_outputs(ev, joints, texts, held, cfg, cfg.seed + r)
             row["kept_error_mm"] = float(np.mean(errs))
-            row["tokens_kept_error_mm"] = float(np.mean(tokens))
+            for k, values in kept.items():
+                row[f"{k}_kept_error_mm"] = float(np.mean(values))
             row["seam_step_mm"] = float(np.mean(seams)) if mode in ("prefix", "suffix",
                                                                    "inbetween") else float("nan")
             runs.append(row)
         rows[mode], skipped[mode] = _over_runs(runs), skip
     bar.close()
-    return {"rows": rows, "n": n, "runs": cfg.task_runs, "skipped": skipped}
+    return {"rows": rows, "n": n, "runs": cfg.task_runs, "skipped": skipped,
+            "fit_iters": cfg.inpaint_fit_iters, "fit_reg": cfg.inpaint_fit_reg}
 
 
 def _retrieval(gen_emb: np.ndarray, tgt: np.ndarray, src: np.ndarray, repeats: int,

@@ -37,6 +37,10 @@ class TasksEvalConfig:
     precision: str = "fp32"
     control_heading: str = "travel"
     control_root: str = "trajectory"
+    control_pelvis_tokens: str = "fit"
+    control_fit_iters: int = 40
+    inpaint_fit_iters: int = 100
+    inpaint_fit_reg: float = 0.1
     edit_steps: int = 1
     edit_cfg: float = 1.0
     edit_remask: float = 1.0
@@ -88,11 +92,13 @@ def check_config(cfg: TasksEvalConfig) -> None:
         if v is not None and v < 2:
             raise ConfigError(f"{key}={v}: expected at least 2 (FID needs 2 motions) or null")
     from msq.sampling import PRECISIONS
-    from msq.tasks.control import HEADINGS, ROOTS
+    from msq.tasks.control import HEADINGS, PELVIS_TOKENS, ROOTS
 
     for key, value, allowed in (("precision", cfg.precision, PRECISIONS),
                                 ("control_heading", cfg.control_heading, HEADINGS),
-                                ("control_root", cfg.control_root, ROOTS)):
+                                ("control_root", cfg.control_root, ROOTS),
+                                ("control_pelvis_tokens", cfg.control_pelvis_tokens,
+                                 PELVIS_TOKENS)):
         if value not in allowed:
             raise ConfigError(f"{key}={value!r}: expected one of {list(allowed)}")
     if not 0.0 < cfg.edit_remask <= 1.0:

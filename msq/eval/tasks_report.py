@@ -83,34 +83,54 @@ def _t2m(sec: dict[str, Any]) -> list[str]:
 
 def _control(sec: dict[str, Any]) -> list[str]:
     row = sec["rows"]["ours"]
-    cols = [("pelvis_error_cm", 1), ("generated_pelvis_error_cm", 1), *R_KEYS, ("fid", 3),
-            ("foot_skating", 3), *CLEAN_KEYS]
-    lines = _table(["Method", "Pelvis error (cm) ↓", "Tokens alone (cm) ↓", "R@1 ↑", "R@2 ↑",
-                    "R@3 ↑", "FID ↓", "Foot skating ↓", *CLEAN_HEAD],
+    cols = [("pelvis_error_cm", 1), ("tokens_pelvis_error_cm", 1),
+            ("generated_pelvis_error_cm", 1), ("pelvis_encoded_cm", 1), ("pelvis_fitted_cm", 1),
+            *R_KEYS, ("fid", 3), ("foot_skating", 3), *CLEAN_KEYS]
+    lines = _table(["Method", "Pelvis error (cm) ↓", "Tokens alone (cm) ↓",
+                    "All scales' root (cm)", "Path tokens, encoded (cm)",
+                    "Path tokens, fitted (cm)", "R@1 ↑", "R@2 ↑", "R@3 ↑", "FID ↓",
+                    "Foot skating ↓", *CLEAN_HEAD],
                    [["MSQ control (ours)"] + [fmt(row.get(k), d) for k, d in cols]])
     lines.append(f"{sec['n']} held-out windows, each with its own pelvis trajectory and "
                  f"caption, {sec['runs']} run(s), heading={sec.get('heading', 'travel')}, "
-                 f"root={sec.get('root', 'trajectory')}. Pelvis error: the output's (with "
+                 f"root={sec.get('root', 'trajectory')}, "
+                 f"pelvis_tokens={sec.get('pelvis_tokens', 'encode')} "
+                 f"({sec.get('fit_iters', 0)} fitting steps). Pelvis error: the output's (with "
                  "root=trajectory the asked heading and ground path are written back, so what "
-                 "is left is the generated pelvis height); tokens alone: the root the generated "
-                 "tokens decode to, the model's own figure." + CLEAN_NOTE)
+                 "is left is the generated pelvis height; with root=tokens it is the tokens "
+                 "alone); tokens alone: the root the fixed pelvis-scale tokens decode to "
+                 "(MSQ(1, 1)'s yaw and ground velocity) under the pose all the generated scales "
+                 "decode to, no write-back; all scales' root: the root the decoder gives when "
+                 "it reads every scale (scales 2-6 move it); path tokens: the MSQ(1, 1) path "
+                 "error of the trajectory's own encoding and of the fitted ids "
+                 "(msq.tasks.token_fit), nan when not fitted." + CLEAN_NOTE)
     return lines
 
 
 def _inpaint(sec: dict[str, Any]) -> list[str]:
-    cols = [("kept_error_mm", 1), ("tokens_kept_error_mm", 1), ("seam_step_mm", 1), *R_KEYS,
+    cols = [("kept_error_mm", 1), ("tokens_kept_error_mm", 1), ("sampled_kept_error_mm", 1),
+            ("tokenizer_kept_error_mm", 1), ("seam_step_mm", 1), *R_KEYS,
             ("fid", 3), ("foot_skating", 3), *CLEAN_KEYS]
-    rows = [[mode] + [fmt(row.get(k), d) for k, d in cols] + [str(sec["skipped"][mode])]
-            for mode, row in sec["rows"].items()]
-    lines = _table(["Mode", "Kept-part error (mm) ↓", "Tokens alone (mm) ↓", "Seam step (mm)",
+    rows = []
+    for mode, row in sec["rows"].items():
+        cells = [fmt(row.get(k), d) for k, d in cols]
+        tokens, own = ((row.get(k) or {}).get("mean") for k in ("tokens_kept_error_mm",
+                                                                 "tokenizer_kept_error_mm"))
+        ratio = f"{tokens / own:.2f}" if tokens is not None and own else NA
+        rows.append([mode] + cells[:4] + [ratio] + cells[4:] + [str(sec["skipped"][mode])])
+    lines = _table(["Mode", "Kept-part error (mm) ↓", "Tokens alone (mm) ↓", "Sampled (mm)",
+                    "Tokenizer's own (mm)", "Tokens / tokenizer ↓", "Seam step (mm)",
                     "R@1 ↑", "R@2 ↑", "R@3 ↑", "FID ↓",
                     "Foot skating ↓", *CLEAN_HEAD, "Skipped"], rows)
     lines.append(f"{sec['n']} held-out windows with their captions, {sec['runs']} run(s); "
                  "kept-part error as msq.tasks.inpaint reports it (root-relative): the output "
                  "keeps the given part as given (msq.tasks.inpaint_keep); tokens alone: the "
-                 "decoded tokens' own kept-part error before that; seam step: the mean over "
-                 "windows of the largest mean joint step across a seam (mm per frame)."
-                 + CLEAN_NOTE)
+                 "decoded tokens' own kept-part error before that, after fitting them to the "
+                 f"kept part (msq.tasks.token_fit, {sec.get('fit_iters', 0)} steps, "
+                 f"fit_reg={sec.get('fit_reg', 0)}); sampled: the same for the ids as sampled; "
+                 "tokenizer's own: the kept-part error of the source's own tokens decoded (the "
+                 "issue's bar is 1.5x it); seam step: the mean over windows of the largest mean "
+                 "joint step across a seam (mm per frame)." + CLEAN_NOTE)
     return lines
 
 

@@ -12,6 +12,9 @@ from typing import TYPE_CHECKING, TypeVar
 from msq.config import compose
 from msq.motion import Motion
 from msq.task_configs import (
+    HEADINGS,
+    PELVIS_TOKENS,
+    ROOTS,
     ControlConfig,
     EditConfig,
     GenerateConfig,
@@ -157,10 +160,12 @@ def control_main(overrides: list[str]) -> None:
     from msq_hsi.npz import load_npy
 
     cfg = parse("control", overrides, ControlConfig)
-    if cfg.heading not in ("travel", "none"):
-        raise TaskError(f"heading={cfg.heading!r}: expected one of ['travel', 'none']")
-    if cfg.root not in ("trajectory", "generated"):
-        raise TaskError(f"root={cfg.root!r}: expected one of ['trajectory', 'generated']")
+    for key, allowed in (("heading", HEADINGS), ("root", ROOTS),
+                         ("pelvis_tokens", PELVIS_TOKENS)):
+        if getattr(cfg, key) not in allowed:
+            raise TaskError(f"{key}={getattr(cfg, key)!r}: expected one of {list(allowed)}")
+    if cfg.fit_iters < 0:
+        raise TaskError(f"fit_iters={cfg.fit_iters}: expected a number of fitting steps >= 0")
     check_length(cfg.length, cfg.checkpoint)
     ((out, vid),) = _check_outputs(cfg.out, cfg.video)
     path = Path(cfg.trajectory)
@@ -187,12 +192,13 @@ def control_main(overrides: list[str]) -> None:
 
     gen = _load(cfg)
     motion, err = control(gen, traj, cfg.text, length=cfg.length, heading=cfg.heading,
-                          root=cfg.root, **cfg.sampling())
+                          root=cfg.root, pelvis_tokens=cfg.pelvis_tokens,
+                          fit_iters=cfg.fit_iters, **cfg.sampling())
     motion.meta["trajectory"] = str(path)
     where = _write(_cleaned(motion, cfg), out, vid)
     print(f"control {path.name}: {motion.num_frames} frames, mean pelvis error {err:.1f} cm "
           f"(root={cfg.root}; the tokens alone: "
-          f"{motion.meta['generated_pelvis_error_cm']:.1f} cm) -> {where}")
+          f"{motion.meta['tokens_pelvis_error_cm']:.1f} cm) -> {where}")
 
 
 def inpaint_main(overrides: list[str]) -> None:
@@ -204,6 +210,9 @@ def inpaint_main(overrides: list[str]) -> None:
     if cfg.keep is not None and not 0 < cfg.keep < 1:
         raise TaskError(f"keep={cfg.keep:g}: expected the fraction of frames kept, between 0 "
                         "and 1 (null = 0.3)")
+    if cfg.fit_iters < 0 or not (cfg.fit_reg >= 0 and cfg.fit_reg != float("inf")):
+        raise TaskError(f"fit_iters={cfg.fit_iters}, fit_reg={cfg.fit_reg}: expected a number "
+                        "of fitting steps >= 0 and a weight >= 0")
     ((out, vid),) = _check_outputs(cfg.out, cfg.video)
     source = read_source(cfg.source, cfg.fps, cfg.checkpoint)
     from msq.tasks.inpaint import inpaint
@@ -211,7 +220,7 @@ def inpaint_main(overrides: list[str]) -> None:
     gen = _load(cfg)
     source = at_model_rate(source, cfg.source, gen.tokenizer.fps)
     motion, err = inpaint(gen, source, cfg.mode, text=cfg.text, keep=cfg.keep,
-                          **cfg.sampling())
+                          fit_iters=cfg.fit_iters, fit_reg=cfg.fit_reg, **cfg.sampling())
     motion.meta["source"] = cfg.source
     cleaned = _cleaned(motion, cfg)
     after = ""
@@ -223,7 +232,10 @@ def inpaint_main(overrides: list[str]) -> None:
         after = f" ({moved:.1f} mm more after the foot cleanup)"
     where = _write(cleaned, out, vid)
     print(f"inpaint {cfg.mode} of {cfg.source}: {motion.num_frames} frames, fixed tokens per "
-          f"scale {motion.meta['fixed']}, kept-part error {err:.1f} mm{after} -> {where}")
+          f"scale {motion.meta['fixed']}, kept-part error {err:.1f} mm{after}; the tokens "
+          f"alone {motion.meta['tokens_kept_error_mm']:.1f} mm (as sampled "
+          f"{motion.meta['sampled_kept_error_mm']:.1f}, the tokenizer's own "
+          f"{motion.meta['tokenizer_kept_error_mm']:.1f}) -> {where}")
 
 
 def edit_main(overrides: list[str]) -> None:

@@ -4,8 +4,11 @@ The asked trajectory `(T, 3)` (pelvis positions, metres, z-up, at the tokenizer'
 written into h3d263 features: the pelvis channels (root angular velocity 0, root xz velocity,
 root height, the pelvis' own local velocity) come from the trajectory and every other channel is
 its dataset mean (zero in the normalised space), as are all channels of padding frames when
-`length` > T. The tokenizer quantizes those features; the scale-1 tokens (the pelvis scale,
-whose encoder reads only pelvis channels) are FIXED and every other scale is generated.
+`length` > T. Scale-1 tokens for them (the pelvis scale, whose encoder reads only pelvis
+channels) are FIXED and every other scale is generated. Which scale-1 tokens
+(`pelvis_tokens=`): "fit" (default) fits them to the asked path through the decoder
+(`msq.tasks.token_fit`: a path on the mean pose is nothing the encoder was trained on, and its
+ids decode to a path tens of centimetres off); "encode" takes the encoder's ids.
 
 Alignment: h3d263 motions start at the origin facing +y (z-up world). The asked trajectory is
 moved the same way: translated so its first point's xy is the origin (its height is kept: z is
@@ -31,12 +34,17 @@ at most.
 
 Root (`root=`): the decoder reads all scales, and the generated scales 2-6 move the decoded root
 too, so the pelvis drifts from the fixed scale-1 tokens (measured figures: README,
-"Evaluation", trajectory control). "trajectory" (default) writes the asked heading and horizontal
+"Evaluation", trajectory control). "tokens" takes the yaw and ground velocity from the fixed
+pelvis tokens decoded alone (MSQ(1, 1): the scale that owns the pelvis) and carries the
+generated pose along them, the tokens' own path with nothing written back. "trajectory"
+(default) writes the asked heading and horizontal
 velocity back into the decoded features before the joints are recovered: the pelvis then
 follows the trajectory's ground path exactly and the generated body (pose and height: h3d263
 stores every joint's height absolutely, so the pelvis height alone cannot be moved without
-stretching the body) is carried along it; "generated" keeps the decoded root. Both errors are
-in the motion's meta. The generated motion is put back into the asked frame by the inverse
+stretching the body) is carried along it; "generated" keeps the decoded root. Every error is
+in the motion's meta (`pelvis_error_cm` of the output, `tokens_pelvis_error_cm`,
+`generated_pelvis_error_cm`, and `pelvis_fit_cm`: MSQ(1, 1)'s path error before and after
+fitting). The generated motion is put back into the asked frame by the inverse
 transform and the pelvis error is measured there, over the T asked frames.
 """
 
@@ -52,6 +60,7 @@ from msq.motion import Motion
 from msq.representation.h3d263 import root_channels
 from msq.rotation import qrot, qyaw, rotate_z, wrap_angle
 from msq.sampling import sample
+from msq.task_configs import HEADINGS, PELVIS_TOKENS, ROOTS
 from msq.tasks.common import (
     FrameHook,
     TaskError,
@@ -65,6 +74,7 @@ from msq.tasks.common import (
     text_or_empty,
     token_counts,
 )
+from msq.tasks.token_fit import fit_pelvis_ids, root_path
 
 if TYPE_CHECKING:
     from msq.transformer import Condition
@@ -73,8 +83,7 @@ if TYPE_CHECKING:
 HEADING_MIN_M = 0.05     # travel (m) that defines the trajectory's initial heading
 HEADING_MIN_SPEED_MS = 0.3   # slower than this the facing direction is held, not re-estimated
 HEADING_SMOOTH_FRAMES = 5    # moving-average window of the unwrapped facing angle
-HEADINGS = ("travel", "none")
-ROOTS = ("generated", "trajectory")
+FIT_ITERS = 40           # Adam steps fitting the pelvis tokens (msq.tasks.token_fit; ~0.3 s)
 MAX_SPEED_MS = 4.0       # sustained pelvis speed a person can be asked for (a run; walks 1-2)
 SPEED_WINDOW_S = 0.25    # the sustained speed is the mean over this window
 MAX_STEP_MS = 10.0       # one frame step faster than this is a jump in the path, not motion
@@ -210,7 +219,8 @@ def control_batch(gen: Generator, trajectory: Any, text: str | None = None, *, n
                   top_k: int | None = None, cfg_scale: float = 1.0, seed: int | None = 0,
                   precision: str = "fp32", heading: Any = "travel", root: str = "trajectory",
                   redraw_frames: FrameHook | None = None, redraw_rounds: int = 1,
-                  condition: Condition | None = None) -> list[Motion]:
+                  condition: Condition | None = None, pelvis_tokens: str = "fit",
+                  fit_iters: int = FIT_ITERS) -> list[Motion]:
     """`num` motions whose pelvis follows `trajectory` `(T, 3)` (metres, z-up, tokenizer fps),
     in the asked frame; each motion's meta has `pelvis_error_cm` (mean over the T asked frames)
     and `generated_pelvis_error_cm` (the root the tokens alone decode to). `length` frames >= T
@@ -220,6 +230,10 @@ def control_batch(gen: Generator, trajectory: Any, text: str | None = None, *, n
     check_bundle(gen)
     if root not in ROOTS:
         raise TaskError(f"root={root!r}: expected one of {list(ROOTS)}")
+    if pelvis_tokens not in PELVIS_TOKENS:
+        raise TaskError(f"pelvis_tokens={pelvis_tokens!r}: expected one of {list(PELVIS_TOKENS)}")
+    if int(fit_iters) < 0:
+        raise TaskError(f"fit_iters={fit_iters}: expected a number of fitting steps >= 0")
     if gen.tokenizer.config.representation != "h3d263":
         raise TaskError("trajectory control needs an h3d263 tokenizer, got "
                         f"{gen.tokenizer.config.representation!r}")
@@ -238,7 +252,13 @@ def control_batch(gen: Generator, trajectory: Any, text: str | None = None, *, n
         heading = heading + yaw
     feats = trajectory_features(canon, gen.tokenizer.feature_mean.cpu().numpy(), frames, heading,
                                 gen.tokenizer.fps)
-    traj_ids = [i.expand(int(num), -1).clone() for i in encode_ids(gen, feats)]
+    encoded = encode_ids(gen, feats)
+    fit = None
+    if pelvis_tokens == "fit":
+        fit = fit_pelvis_ids(gen.tokenizer, feats, root_path(torch.from_numpy(feats[:t])),
+                             iters=int(fit_iters))
+        encoded[0] = fit.ids[None].to(encoded[0].dtype)
+    traj_ids = [i.expand(int(num), -1).clone() for i in encoded]
     text = text_or_empty(text)
     cond = text_condition(gen, [text] * int(num))[0] if text is not None else None
     if condition is not None:
@@ -251,29 +271,41 @@ def control_batch(gen: Generator, trajectory: Any, text: str | None = None, *, n
     rep = gen.tokenizer.representation
     ground = list(rep.integrated_channels)
 
-    def finish(ids: list[torch.Tensor]) -> list[tuple[np.ndarray, float, float]]:
-        """ids -> per sample (joints in the asked frame, error cm, tokens-alone error cm)."""
+    # the root MSQ(1, 1) decodes the fixed pelvis tokens to: the same for every sample
+    pelvis_root = gen.tokenizer.decode([i[:1].to(gen.tokenizer.mean.device) for i in traj_ids],
+                                       scales=[0], lengths=[frames])[0, :, ground].cpu().numpy()
+
+    def placed(f: np.ndarray) -> tuple[np.ndarray, float]:
+        joints = rotate_z(rep.decode(f), -yaw) + origin
+        return joints, float(np.linalg.norm(joints[:t, 0] - traj, axis=1).mean() * 100.0)
+
+    def finish(ids: list[torch.Tensor]) -> list[tuple[np.ndarray, float, float, float]]:
+        """ids -> per sample (joints in the asked frame, error cm, all-scales error cm,
+        pelvis-tokens error cm)."""
         out = []
         for f in decode_features(gen, [i.cpu() for i in ids], [frames] * len(ids[0])):
             f = f.numpy()
-            joints = rotate_z(rep.decode(f), -yaw) + origin
-            generated = float(np.linalg.norm(joints[:t, 0] - traj, axis=1).mean() * 100.0)
+            joints, generated = placed(f)
+            # the channels decode integrates (yaw and xz velocity), not the height (channel
+            # 3): h3d263 stores the other joints' heights absolutely, so a new pelvis height
+            # alone would stretch the body
+            g = f.copy()
+            g[:, ground] = pelvis_root
+            by_tokens, tokens_err = placed(g)
             err = generated
-            if root == "trajectory":  # the asked heading and ground path, the generated pose
-                # the channels decode integrates (yaw and xz velocity), not the height
-                # (channel 3): h3d263 stores the other joints' heights absolutely, so a new
-                # pelvis height alone would stretch the body
+            if root == "tokens":  # the root the pelvis tokens own, the pose of all scales
+                joints, err = by_tokens, tokens_err
+            elif root == "trajectory":  # the asked heading and ground path, the generated pose
                 f[:t, ground] = feats[:t, ground]
-                joints = rotate_z(rep.decode(f), -yaw) + origin
-                err = float(np.linalg.norm(joints[:t, 0] - traj, axis=1).mean() * 100.0)
-            out.append((joints.astype(np.float32), err, generated))
+                joints, err = placed(f)
+            out.append((joints.astype(np.float32), err, generated, tokens_err))
         return out
 
     hook = None
     if redraw_frames is not None:
         def as_motions(ids: list[torch.Tensor]) -> list[Motion]:
             return [Motion(joints=j, fps=gen.tokenizer.fps, text=text or "")
-                    for j, _, _ in finish(ids)]
+                    for j, *_ in finish(ids)]
 
         hook = frame_redraw(redraw_frames, as_motions, counts, frames, keep_scales=(0,))
     ids = sample(gen.transformer, cond, counts, steps, temperature=temperature, top_k=top_k,
@@ -283,21 +315,25 @@ def control_batch(gen: Generator, trajectory: Any, text: str | None = None, *, n
     meta = {"task": "control", "trajectory_frames": t, "yaw": yaw, "origin": origin.tolist(),
             "steps": steps, "seed": seed, "cfg_scale": cfg_scale, "precision": precision,
             "heading": heading if isinstance(heading, str) else "given", "root": root,
-            "scale1_ids": traj_ids[0][0].tolist()}
+            "scale1_ids": traj_ids[0][0].tolist(), "pelvis_tokens": pelvis_tokens}
+    if fit is not None:
+        meta["pelvis_fit_cm"] = [fit.encoded_error_m * 100.0, fit.fitted_error_m * 100.0]
     return [Motion(joints=joints, fps=gen.tokenizer.fps, text=text or "",
                    meta=dict(meta, pelvis_error_cm=err, generated_pelvis_error_cm=generated,
-                             sample=b, ids=ids_lists(ids, b)))
-            for b, (joints, err, generated) in enumerate(finish(ids))]
+                             tokens_pelvis_error_cm=tokens_err, sample=b,
+                             ids=ids_lists(ids, b)))
+            for b, (joints, err, generated, tokens_err) in enumerate(finish(ids))]
 
 
 def control(gen: Generator, trajectory: Any, text: str | None = None, *,
             length: int | None = None, steps: int = 5, temperature: float = 1.0,
             top_k: int | None = None, cfg_scale: float = 1.0, seed: int | None = 0,
-            precision: str = "fp32", heading: Any = "travel", root: str = "trajectory"
-            ) -> tuple[Motion, float]:
+            precision: str = "fp32", heading: Any = "travel", root: str = "trajectory",
+            pelvis_tokens: str = "fit", fit_iters: int = FIT_ITERS) -> tuple[Motion, float]:
     """One motion whose pelvis follows `trajectory` (`control_batch` with num=1): returns
     (Motion in the asked frame, mean pelvis error in cm over the T asked frames)."""
     motion = control_batch(gen, trajectory, text, num=1, length=length, steps=steps,
                            temperature=temperature, top_k=top_k, cfg_scale=cfg_scale,
-                           seed=seed, precision=precision, heading=heading, root=root)[0]
+                           seed=seed, precision=precision, heading=heading, root=root,
+                           pelvis_tokens=pelvis_tokens, fit_iters=fit_iters)[0]
     return motion, float(motion.meta["pelvis_error_cm"])

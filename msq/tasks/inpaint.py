@@ -17,11 +17,17 @@ body parts lie only in the kept region are fixed (all their tokens); the other s
 regenerate. With the built-in presets `upper` fixes scale 1 (pelvis) and `lower` fixes scales 1
 and 2 (pelvis; pelvis + torso).
 
-What comes back keeps what was given: the decoded tokens alone drift on the kept part (coarse
-scales are regenerated under every kept token), so by default the kept frames / joints are the
-source's own and the generated part is fitted to them (`msq.tasks.inpaint_keep`: re-anchored
-root and heading, seams blended). `meta["tokens_kept_error_mm"]` keeps the tokens' own figure,
-`meta["seam_step_mm"]` the largest step across a seam (against `median_step_mm`).
+What comes back keeps what was given. The sampled tokens alone drift on the kept part (coarse
+scales are regenerated under every kept token, and a root integrated through regenerated frames
+turns what follows), so the tokens that are not the source's are then fitted through the
+decoder (`msq.tasks.token_fit`, `fit_iters` steps): the decoded kept part is pulled to the
+source's, pelvis-relative, while the generated part is held near what was sampled (`fit_reg`).
+Then, by default, the kept frames / joints are the source's own and the generated part is fitted
+to them (`msq.tasks.inpaint_keep`: re-anchored root and heading, seams blended). The meta keeps
+the kept-part error of the ids as sampled (`sampled_kept_error_mm`), as fitted
+(`tokens_kept_error_mm`), of the tokenizer's own round trip of the source
+(`tokenizer_kept_error_mm`: the bar) and the largest step across a seam (`seam_step_mm`,
+against `median_step_mm`).
 """
 
 from __future__ import annotations
@@ -51,6 +57,7 @@ from msq.tasks.common import (
     token_counts,
 )
 from msq.tasks.inpaint_keep import keep_frames, keep_joints, seam_step
+from msq.tasks.token_fit import fit_ids, kept_part_loss
 
 if TYPE_CHECKING:
     from msq.transformer_io import Generator
@@ -60,6 +67,8 @@ SPATIAL = ("upper", "lower")
 MODES = TEMPORAL + SPATIAL
 DEFAULT_KEEP = 0.3
 DEFAULT_BLEND_S = 0.25  # s of generated frames over which a seam's pose offset is blended away
+FIT_ITERS = 100         # steps fitting the generated tokens to the kept part (msq.tasks.token_fit)
+FIT_REG = 0.1           # weight of "stay what was sampled" on the generated part in that fit
 
 
 def kept_frames(frames: int, mode: str, keep: float = DEFAULT_KEEP) -> np.ndarray:
@@ -145,8 +154,8 @@ def _root_relative(joints: np.ndarray) -> np.ndarray:
 def inpaint(gen: Generator, motion: Motion, mode: str, *, text: str | None = None,
             keep: float | None = None, steps: int = 5, temperature: float = 1.0,
             top_k: int | None = None, cfg_scale: float = 1.0, seed: int | None = 0,
-            precision: str = "fp32", keep_given: bool = True, blend_s: float = DEFAULT_BLEND_S
-            ) -> tuple[Motion, float]:
+            precision: str = "fp32", keep_given: bool = True, blend_s: float = DEFAULT_BLEND_S,
+            fit_iters: int = FIT_ITERS, fit_reg: float = FIT_REG) -> tuple[Motion, float]:
     """Regenerate the part of `motion` (at the tokenizer's fps) that `mode` does not keep.
     `keep_given` (default): the output carries the kept frames / joints of the source as given
     and the generated part fitted to them (`msq.tasks.inpaint_keep`, seams blended over
@@ -157,10 +166,16 @@ def inpaint(gen: Generator, motion: Motion, mode: str, *, text: str | None = Non
     kept joints of all frames for spatial modes, with joints taken relative to their frame's
     pelvis, because a root trajectory integrated through regenerated frames shifts the kept
     frames after them as a whole; `meta["kept_error_global_mm"]` has the unaligned figure).
-    `meta["fixed"]` counts fixed tokens per scale."""
+    `meta["fixed"]` counts fixed tokens per scale. `fit_iters` > 0: the sampled tokens that are
+    not the source's are fitted to the kept part (`msq.tasks.token_fit`, `fit_reg` weighing how
+    far the generated part may move); `meta["sampled_kept_error_mm"]` is the kept-part error of
+    the ids as sampled."""
     check_bundle(gen)
     if mode not in MODES:
         raise TaskError(f"mode={mode!r}: expected one of {list(MODES)}")
+    if int(fit_iters) < 0 or not (np.isfinite(fit_reg) and fit_reg >= 0):
+        raise TaskError(f"fit_iters={fit_iters}, fit_reg={fit_reg}: expected a number of fitting "
+                        "steps >= 0 and a weight >= 0")
     feats = motion_features(gen, motion)
     frames = check_frames(gen, len(feats), "source length")
     rep = gen.tokenizer.representation
@@ -186,15 +201,35 @@ def inpaint(gen: Generator, motion: Motion, mode: str, *, text: str | None = Non
                  temperature=temperature, top_k=top_k, cfg_scale=cfg_scale, seed=seed,
                  fixed_ids=src_ids, fixed_mask=fixed, precision=precision)
     ids = [i.cpu() for i in ids]
-    decoded = rep.decode(decode_features(gen, ids, [frames])[0].numpy())
-    ref = rep.decode(feats)
     pick = kept_part(mode, frames, keep)
+    sampled = decode_features(gen, ids, [frames])[0]
+    sampled_joints = rep.decode(sampled.numpy())
+    if int(fit_iters) > 0:
+        free = torch.zeros(sampled.shape, dtype=torch.bool)
+        if mode in TEMPORAL:
+            free[torch.from_numpy(~kept)] = True
+        else:
+            free[:, torch.from_numpy(np.asarray(region))] = True
+        rows = torch.from_numpy(pick[0]) if mode in TEMPORAL else pick[0]
+        tok = gen.tokenizer
+        loss = kept_part_loss(feats, rows, pick[1], sampled.to(tok.mean.device),
+                              free.to(tok.mean.device), tok.std, float(fit_reg))
+        movable = [(i >= 0) & ~f for i, f in zip(ids, fixed, strict=True)]
+        ids = fit_ids(tok, ids, movable, frames, loss, int(fit_iters)).ids
+        decoded = rep.decode(decode_features(gen, ids, [frames])[0].numpy())
+    else:
+        decoded = sampled_joints
+    ref = rep.decode(feats)
 
     def kept_error(joints: np.ndarray) -> tuple[float, float]:
         return (mpjpe(_root_relative(joints)[pick[0]][:, pick[1]],
                       _root_relative(ref)[pick[0]][:, pick[1]]),
                 mpjpe(joints[pick[0]][:, pick[1]], ref[pick[0]][:, pick[1]]))
 
+    sampled_err = kept_error(sampled_joints)[0]
+    # the bar the kept part is held to: the tokenizer's own round trip of the source
+    own = encode_ids(gen, feats)
+    own_err = kept_error(rep.decode(decode_features(gen, own, [frames])[0].numpy()))[0]
     tokens_err, tokens_global = kept_error(decoded)
     if keep_given and mode in TEMPORAL:
         joints = keep_frames(decoded, ref, kept, int(round(blend_s * gen.tokenizer.fps)))
@@ -207,6 +242,9 @@ def inpaint(gen: Generator, motion: Motion, mode: str, *, text: str | None = Non
     meta = {"task": "inpaint", "mode": mode, "keep": keep, "kept_error_mm": err,
             "kept_error_global_mm": err_global, "keep_given": keep_given,
             "tokens_kept_error_mm": tokens_err, "tokens_kept_error_global_mm": tokens_global,
+            "sampled_kept_error_mm": sampled_err, "tokenizer_kept_error_mm": own_err,
+            "fit_iters": int(fit_iters),
+            "fit_reg": float(fit_reg),
             "seam_step_mm": seam[0], "median_step_mm": seam[1],
             "fixed": [int(f.sum()) for f in fixed], "steps": steps, "seed": seed,
             "source": str(motion.meta.get("source", "")), "ids": ids_lists(ids)}

@@ -25,7 +25,8 @@ cfg: 4.0                  # classifier-free guidance scale (1 = none)
 temperature: 1.0          # sampling temperature (>= 0; 0 = greedy)
 top_k: null               # sample among the k most likely codes; null = all
 precision: fp32           # fp32 | bf16
-root: trajectory          # control: trajectory (ground path and heading written back) | generated
+root: trajectory          # control: trajectory (ground path and heading written back) | tokens (the root the pelvis tokens decode to) | generated
+pelvis_tokens: fit        # control: fit (pelvis-scale tokens fitted to the plan, msq.tasks.token_fit) | encode
 planner_options: {}       # e.g. {speed: 1.3, hold_s: 0.5} (hsi.planners.AstarConfig)
 hook_options: {}          # e.g. {rerank: {n: 8}, resample: {max_inside: 10}}
 scene_options: {}         # keyword options for the scene loader

@@ -179,7 +179,13 @@ BEFORE_LOADING = [
     (["control", "trajectory={IN}/traj.npy", "heading=sideways", "out={OUT}/c.npz"],
      "heading='sideways': expected one of ['travel', 'none']"),
     (["control", "trajectory={IN}/traj.npy", "root=pelvis", "out={OUT}/c.npz"],
-     "root='pelvis': expected one of ['trajectory', 'generated']"),
+     "root='pelvis': expected one of ['generated', 'trajectory', 'tokens']"),
+    (["control", "trajectory={IN}/traj.npy", "pelvis_tokens=best", "out={OUT}/c.npz"],
+     "pelvis_tokens='best': expected one of ['fit', 'encode']"),
+    (["control", "trajectory={IN}/traj.npy", "fit_iters=-1", "out={OUT}/c.npz"],
+     "fit_iters=-1: expected a number of fitting steps >= 0"),
+    (["inpaint", "source={IN}/walk.npz", "fit_reg=-1", "out={OUT}/i.npz"],
+     "fit_iters=100, fit_reg=-1.0: expected a number of fitting steps >= 0 and a weight"),
     (["control", "trajectory={IN}/traj_long.npy", "out={OUT}/c.npz"],
      "trajectory length=300 frames: the model supports 4..196 frames"),
     (["inpaint", "source={IN}/walk.npz", "mode=middle", "out={OUT}/i.npz"],
@@ -322,14 +328,18 @@ def test_a_truncated_optimizer_state_is_refused_on_resume(inputs, tmp_path, caps
 
 def test_shared_value_lists_match_the_task_modules() -> None:
     """msq.task_configs checks before torch is imported; its lists are the tasks' own."""
+    import importlib
+
     from msq.sampling import PRECISIONS
     from msq.task_configs import PRECISIONS as EARLY
     from msq.tasks.cli import INPAINT_MODES
-    from msq.tasks.control import HEADINGS, ROOTS
     from msq.tasks.inpaint import MODES
 
     assert tuple(EARLY) == tuple(PRECISIONS) and tuple(INPAINT_MODES) == tuple(MODES)
-    assert set(HEADINGS) == {"travel", "none"} and set(ROOTS) == {"trajectory", "generated"}
+    # the control lists live in msq.task_configs and the task module checks with those
+    module = importlib.import_module("msq.tasks.control")   # msq.tasks.control is a function
+    assert module.ROOTS == ("generated", "trajectory", "tokens")
+    assert module.HEADINGS == ("travel", "none") and module.PELVIS_TOKENS == ("fit", "encode")
 
 
 def test_a_batch_shorter_than_its_padding_is_reconstructed() -> None:

@@ -14,6 +14,7 @@ from msq.tasks import TaskError, control, edit, generate, generate_ids, inpaint
 from msq.tasks.common import decode_features, encode_ids, motion_features, text_encoder
 from msq.tasks.control import canonical_transform, trajectory_features
 from msq.tasks.inpaint import kept_frames, temporal_fixed_mask
+from msq.tasks.token_fit import fit_pelvis_ids, root_path
 from msq.text import TextEncoderError
 from tests.msq.tasks_helpers import MAX_STEPS, tiny_generator, walk_motion
 
@@ -119,12 +120,33 @@ def test_travel_heading_faces_where_the_pelvis_goes(gen):
 def test_control_fixes_the_trajectory_tokens(gen):
     t = np.arange(48) / 20.0
     traj = np.stack([1.0 + 1.2 * t, 2.0 + 0.3 * t, np.full_like(t, 0.9)], 1)
-    motion, err = control(gen, traj, "a person walks", seed=1)
+    motion, err = control(gen, traj, "a person walks", seed=1, pelvis_tokens="encode")
     origin, yaw = canonical_transform(traj)
-    want = encode_ids(gen, trajectory_features(rotate_z(traj - origin, yaw),
-                                               gen.tokenizer.mean.numpy(), 48))
+    feats = trajectory_features(rotate_z(traj - origin, yaw), gen.tokenizer.mean.numpy(), 48)
+    want = encode_ids(gen, feats)
     assert motion.meta["ids"][0] == want[0][0].tolist()        # scale 1 is the trajectory's
     assert motion.meta["ids"][1:] != [w[0].tolist() for w in want[1:]]  # the rest generated
+    assert "pelvis_fit_cm" not in motion.meta
+    # the default fits the pelvis tokens to the path (msq.tasks.token_fit): those ids are
+    # fixed instead, and their MSQ(1, 1) path is closer than the encoder's
+    # (a walk round a quarter circle, which the encoder's ids follow less well than a line; the
+    # shipped tokenizer's fit: tests/msq/test_token_fit.py)
+    angle = np.linspace(0.0, np.pi / 2, 80)
+    arc = np.stack([3.0 * np.cos(angle), 3.0 * np.sin(angle), np.full(80, 0.95)], 1)
+    o, y = canonical_transform(arc)
+    arc_feats = trajectory_features(rotate_z(arc - o, y), gen.tokenizer.mean.numpy(), 80)
+    fitted, _ = control(gen, arc, "a person walks", seed=1)
+    fit = fit_pelvis_ids(gen.tokenizer, arc_feats, root_path(torch.from_numpy(arc_feats)))
+    assert fitted.meta["ids"][0] == fit.ids.tolist() != encode_ids(gen, arc_feats)[0][0].tolist()
+    before, after = fitted.meta["pelvis_fit_cm"]
+    assert after == pytest.approx(fit.fitted_error_m * 100) and after < before
+    # root="tokens": the root the fixed pelvis tokens decode to carries the generated pose, and
+    # its error is the tokens-alone figure the meta reports
+    own, own_err = control(gen, arc, "a person walks", seed=1, root="tokens")
+    assert own.meta["ids"] == fitted.meta["ids"]
+    assert own_err == pytest.approx(fitted.meta["tokens_pelvis_error_cm"], rel=1e-6)
+    assert own_err == pytest.approx(
+        np.linalg.norm(own.joints[:, 0] - arc, axis=1).mean() * 100, rel=1e-4)
     assert motion.num_frames == 48 and motion.fps == 20.0
     # the error is measured in the asked frame, on the returned motion
     assert err == pytest.approx(np.linalg.norm(motion.joints[:, 0] - traj, axis=1).mean() * 100,
@@ -147,6 +169,10 @@ def test_control_fixes_the_trajectory_tokens(gen):
         np.linalg.norm(local[1], axis=1).sum(), rel=1e-4)
     with pytest.raises(TaskError, match=r"root='pelvis': expected one of \['generated'"):
         control(gen, traj, root="pelvis")
+    with pytest.raises(TaskError, match=r"pelvis_tokens='best': expected one of \['fit'"):
+        control(gen, traj, pelvis_tokens="best")
+    with pytest.raises(TaskError, match=r"fit_iters=-2: expected a number of fitting steps"):
+        control(gen, traj, fit_iters=-2)
 
 
 @pytest.mark.parametrize("traj, message", [
@@ -199,6 +225,14 @@ def test_inpaint_keeps_the_source_tokens(gen, source, mode):
     assert err < 0.5 < out.meta["tokens_kept_error_mm"]
     raw, raw_err = inpaint(gen, motion, mode, text="a person walks", seed=2, keep_given=False)
     assert raw_err == pytest.approx(out.meta["tokens_kept_error_mm"])
+    # the tokens that are not the source's are fitted to the kept part: closer than sampled
+    # (msq.tasks.token_fit; the shipped tokenizer's figures: tests/msq/test_token_fit.py), and
+    # with no fitting steps the tokens are the sampled ones
+    assert out.meta["tokens_kept_error_mm"] < out.meta["sampled_kept_error_mm"]
+    assert np.isfinite(out.meta["tokenizer_kept_error_mm"])
+    unfit, unfit_err = inpaint(gen, motion, mode, text="a person walks", seed=2,
+                               keep_given=False, fit_iters=0)
+    assert unfit_err == pytest.approx(out.meta["sampled_kept_error_mm"])
     assert out.meta["seam_step_mm"] < 4 * out.meta["median_step_mm"] + 20.0
     if mode == "prefix":  # frames under fixed tokens of every scale decode near the source
         # (not exactly: the decoder's receptive field, about 9 latent steps each way, reaches
@@ -244,6 +278,10 @@ def test_inpaint_bad_masks_and_rates(gen, source):
         inpaint(gen, motion, "middle")
     with pytest.raises(TaskError, match="at 30 fps; the model expects 20 fps"):
         inpaint(gen, walk_motion(61, fps=30.0), "prefix")
+    with pytest.raises(TaskError, match=r"fit_iters=-1, fit_reg=0.1: expected a number"):
+        inpaint(gen, motion, "prefix", fit_iters=-1)
+    with pytest.raises(TaskError, match=r"fit_iters=100, fit_reg=nan: expected"):
+        inpaint(gen, motion, "prefix", fit_reg=float("nan"))
 
 
 def test_edit_needs_an_edit_bundle_and_keeps_the_length(gen, source):

@@ -35,7 +35,11 @@ cfg_scale: 4.0              # classifier-free guidance (1 = none)
 temperature: 1.0            # sampling temperature (>= 0; 0 = greedy)
 precision: fp32             # fp32 | bf16 (msq.sampling.PRECISIONS)
 control_heading: travel     # msq.tasks.control heading= (travel | none)
-control_root: trajectory    # msq.tasks.control root= (trajectory | generated)
+control_root: trajectory    # msq.tasks.control root= (trajectory | tokens | generated)
+control_pelvis_tokens: fit  # msq.tasks.control pelvis_tokens= (fit | encode)
+control_fit_iters: 40       # msq.tasks.control fit_iters=
+inpaint_fit_iters: 100      # msq.tasks.inpaint fit_iters= (0 = the sampled tokens as they are)
+inpaint_fit_reg: 0.1        # msq.tasks.inpaint fit_reg=
 edit_steps: 1               # the paper predicts an edit in one iteration
 edit_cfg: 1.0               # classifier-free guidance of editing (1 = none)
 edit_remask: 1.0            # msq.tasks.edit remask= (fraction of the source's tokens redrawn)
