@@ -108,6 +108,21 @@ def frame_range(checkpoint: str) -> tuple[int, int] | None:
     return low, min(high, int(meta)) if meta else high
 
 
+MAX_FIT_ITERS = 10_000  # more fitting steps than this is a typo, not a setting (100 take ~1 s)
+
+
+def check_fit(fit_iters: object, fit_reg: object = 0.0, prefix: str = "") -> None:
+    """ValueError naming the first token-fitting setting (msq.tasks.token_fit) no run can use:
+    `fit_iters` an integer 0..MAX_FIT_ITERS, `fit_reg` a finite number >= 0."""
+    if isinstance(fit_iters, bool) or not isinstance(fit_iters, int) or not (
+            0 <= fit_iters <= MAX_FIT_ITERS):
+        raise ValueError(f"{prefix}fit_iters={fit_iters!r}: expected a whole number of fitting "
+                         f"steps from 0 (no fitting) to {MAX_FIT_ITERS}")
+    if isinstance(fit_reg, bool) or not isinstance(fit_reg, (int, float)) or not (
+            math.isfinite(fit_reg) and fit_reg >= 0):
+        raise ValueError(f"{prefix}fit_reg={fit_reg!r}: expected a finite weight >= 0")
+
+
 def check_length(length: int | None, checkpoint: str, key: str = "length") -> None:
     """A `length=` no bundle (or not the one at `checkpoint`) can generate, before loading."""
     if length is None:

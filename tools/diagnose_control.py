@@ -1,4 +1,4 @@
-"""Where trajectory control loses the path: the tokens-alone pelvis error (no write-back) of
+"""Where trajectory control loses the path: the pelvis error with nothing written back, at
 each place issue 18 names, on held-out windows with their own pelvis paths and captions.
 
     python tools/diagnose_control.py --checkpoint checkpoints/msq-t2m --every 15
@@ -146,7 +146,7 @@ def main(argv: list[str] | None = None) -> None:
     print(f"machine: {mach['cpu']}, {mach['cores']} cores, torch {mach['torch']} "
           f"({args.threads} thread(s)); {n} held-out windows; "
           f"{time.perf_counter() - start:.0f} s")
-    print("| what | pelvis error, tokens alone (cm) |\n|---|---|")
+    print("| what | pelvis error, no write-back (cm) |\n|---|---|")
     for key, values in rows.items():
         print(f"| {key} | {np.mean(values):.1f} |")
 

@@ -8,7 +8,7 @@
       -> the canonical motion placed at the start pose (`hsi.generators.place_at`)
 
 Options (`job.options`): checkpoint (default checkpoints/msq-hsi), steps, cfg, temperature,
-top_k, precision, root, redraw_rounds as `control`, and
+top_k, precision, root, pelvis_tokens, redraw_rounds as `control`, and
     follow  "none" (default): the motion goes where the tokens take it, for the plan's length
             "plan": the planned pelvis path as fixed scale-1 tokens (`msq.tasks.control`) with
             the scene tokens beside the text; `root` as in `control`

@@ -333,7 +333,12 @@ def section_settings(cfg: TasksEvalConfig, name: str) -> dict[str, Any]:
     if name == "t2m":
         return dict(common, runs=cfg.runs, mm_texts=cfg.mm_texts, mm_gens=cfg.mm_gens)
     if name == "control":
-        common.update(control_heading=cfg.control_heading, control_root=cfg.control_root)
+        common.update(control_heading=cfg.control_heading, control_root=cfg.control_root,
+                      control_pelvis_tokens=cfg.control_pelvis_tokens,
+                      control_fit_iters=cfg.control_fit_iters)
+    if name == "inpaint":
+        common.update(inpaint_fit_iters=cfg.inpaint_fit_iters,
+                      inpaint_fit_reg=cfg.inpaint_fit_reg)
     return dict(common, task_limit=cfg.task_limit, task_runs=cfg.task_runs)
 
 

@@ -92,7 +92,13 @@ def check_config(cfg: TasksEvalConfig) -> None:
         if v is not None and v < 2:
             raise ConfigError(f"{key}={v}: expected at least 2 (FID needs 2 motions) or null")
     from msq.sampling import PRECISIONS
-    from msq.tasks.control import HEADINGS, PELVIS_TOKENS, ROOTS
+    from msq.task_configs import HEADINGS, PELVIS_TOKENS, ROOTS, check_fit
+
+    try:
+        check_fit(cfg.control_fit_iters, prefix="control_")
+        check_fit(cfg.inpaint_fit_iters, cfg.inpaint_fit_reg, prefix="inpaint_")
+    except ValueError as err:
+        raise ConfigError(str(err)) from None
 
     for key, value, allowed in (("precision", cfg.precision, PRECISIONS),
                                 ("control_heading", cfg.control_heading, HEADINGS),

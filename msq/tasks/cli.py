@@ -20,6 +20,7 @@ from msq.task_configs import (
     GenerateConfig,
     InpaintConfig,
     SamplingConfig,
+    check_fit,
     check_length,
     check_sampling,
     frame_range,
@@ -164,8 +165,10 @@ def control_main(overrides: list[str]) -> None:
                          ("pelvis_tokens", PELVIS_TOKENS)):
         if getattr(cfg, key) not in allowed:
             raise TaskError(f"{key}={getattr(cfg, key)!r}: expected one of {list(allowed)}")
-    if cfg.fit_iters < 0:
-        raise TaskError(f"fit_iters={cfg.fit_iters}: expected a number of fitting steps >= 0")
+    try:
+        check_fit(cfg.fit_iters)
+    except ValueError as err:
+        raise TaskError(str(err)) from None
     check_length(cfg.length, cfg.checkpoint)
     ((out, vid),) = _check_outputs(cfg.out, cfg.video)
     path = Path(cfg.trajectory)
@@ -210,9 +213,10 @@ def inpaint_main(overrides: list[str]) -> None:
     if cfg.keep is not None and not 0 < cfg.keep < 1:
         raise TaskError(f"keep={cfg.keep:g}: expected the fraction of frames kept, between 0 "
                         "and 1 (null = 0.3)")
-    if cfg.fit_iters < 0 or not (cfg.fit_reg >= 0 and cfg.fit_reg != float("inf")):
-        raise TaskError(f"fit_iters={cfg.fit_iters}, fit_reg={cfg.fit_reg}: expected a number "
-                        "of fitting steps >= 0 and a weight >= 0")
+    try:
+        check_fit(cfg.fit_iters, cfg.fit_reg)
+    except ValueError as err:
+        raise TaskError(str(err)) from None
     ((out, vid),) = _check_outputs(cfg.out, cfg.video)
     source = read_source(cfg.source, cfg.fps, cfg.checkpoint)
     from msq.tasks.inpaint import inpaint

@@ -60,7 +60,7 @@ from msq.motion import Motion
 from msq.representation.h3d263 import root_channels
 from msq.rotation import qrot, qyaw, rotate_z, wrap_angle
 from msq.sampling import sample
-from msq.task_configs import HEADINGS, PELVIS_TOKENS, ROOTS
+from msq.task_configs import HEADINGS, PELVIS_TOKENS, ROOTS, check_fit
 from msq.tasks.common import (
     FrameHook,
     TaskError,
@@ -222,18 +222,22 @@ def control_batch(gen: Generator, trajectory: Any, text: str | None = None, *, n
                   condition: Condition | None = None, pelvis_tokens: str = "fit",
                   fit_iters: int = FIT_ITERS) -> list[Motion]:
     """`num` motions whose pelvis follows `trajectory` `(T, 3)` (metres, z-up, tokenizer fps),
-    in the asked frame; each motion's meta has `pelvis_error_cm` (mean over the T asked frames)
-    and `generated_pelvis_error_cm` (the root the tokens alone decode to). `length` frames >= T
-    (None = T). See the module doc for the alignment, `heading`, `root` and the redraw seat.
-    `condition`: extra condition inputs for `num` samples beside the text (scene tokens, in the
-    canonical frame `canonical_transform(trajectory, heading)` gives)."""
+    in the asked frame; each motion's meta has `pelvis_error_cm` (mean over the T asked
+    frames), `tokens_pelvis_error_cm` (the tokens alone: the root the fixed pelvis tokens
+    decode to, under the generated pose) and `generated_pelvis_error_cm` (the root all scales
+    decode to). `length` frames >= T (None = T). See the module doc for the alignment,
+    `heading`, `root`, `pelvis_tokens` and the redraw seat. `condition`: extra condition
+    inputs for `num` samples beside the text (scene tokens, in the canonical frame
+    `canonical_transform(trajectory, heading)` gives)."""
     check_bundle(gen)
     if root not in ROOTS:
         raise TaskError(f"root={root!r}: expected one of {list(ROOTS)}")
     if pelvis_tokens not in PELVIS_TOKENS:
         raise TaskError(f"pelvis_tokens={pelvis_tokens!r}: expected one of {list(PELVIS_TOKENS)}")
-    if int(fit_iters) < 0:
-        raise TaskError(f"fit_iters={fit_iters}: expected a number of fitting steps >= 0")
+    try:
+        check_fit(fit_iters)
+    except ValueError as err:
+        raise TaskError(str(err)) from None
     if gen.tokenizer.config.representation != "h3d263":
         raise TaskError("trajectory control needs an h3d263 tokenizer, got "
                         f"{gen.tokenizer.config.representation!r}")

@@ -44,6 +44,7 @@ from msq.motion import Motion
 from msq.sampling import sample
 from msq.scales import body_mask
 from msq.skeleton import BODY_PARTS, NUM_JOINTS, UPPER_BODY
+from msq.task_configs import check_fit
 from msq.tasks.common import (
     TaskError,
     check_bundle,
@@ -169,13 +170,15 @@ def inpaint(gen: Generator, motion: Motion, mode: str, *, text: str | None = Non
     `meta["fixed"]` counts fixed tokens per scale. `fit_iters` > 0: the sampled tokens that are
     not the source's are fitted to the kept part (`msq.tasks.token_fit`, `fit_reg` weighing how
     far the generated part may move); `meta["sampled_kept_error_mm"]` is the kept-part error of
-    the ids as sampled."""
+    the ids as sampled. The fit needs h3d263 (its joint formulas): with another representation
+    the sampled tokens are kept as they are (`meta["fit_iters"]` 0)."""
     check_bundle(gen)
     if mode not in MODES:
         raise TaskError(f"mode={mode!r}: expected one of {list(MODES)}")
-    if int(fit_iters) < 0 or not (np.isfinite(fit_reg) and fit_reg >= 0):
-        raise TaskError(f"fit_iters={fit_iters}, fit_reg={fit_reg}: expected a number of fitting "
-                        "steps >= 0 and a weight >= 0")
+    try:
+        check_fit(fit_iters, fit_reg)
+    except ValueError as err:
+        raise TaskError(str(err)) from None
     feats = motion_features(gen, motion)
     frames = check_frames(gen, len(feats), "source length")
     rep = gen.tokenizer.representation
@@ -204,14 +207,16 @@ def inpaint(gen: Generator, motion: Motion, mode: str, *, text: str | None = Non
     pick = kept_part(mode, frames, keep)
     sampled = decode_features(gen, ids, [frames])[0]
     sampled_joints = rep.decode(sampled.numpy())
-    if int(fit_iters) > 0:
+    tok = gen.tokenizer
+    # the fit reads joints through h3d263's formulas in the tokenizer's raw space
+    fits = fit_iters > 0 and rep.name == "h3d263" and not tok.config.root_relative
+    if fits:
         free = torch.zeros(sampled.shape, dtype=torch.bool)
         if mode in TEMPORAL:
             free[torch.from_numpy(~kept)] = True
         else:
             free[:, torch.from_numpy(np.asarray(region))] = True
         rows = torch.from_numpy(pick[0]) if mode in TEMPORAL else pick[0]
-        tok = gen.tokenizer
         loss = kept_part_loss(feats, rows, pick[1], sampled.to(tok.mean.device),
                               free.to(tok.mean.device), tok.std, float(fit_reg))
         movable = [(i >= 0) & ~f for i, f in zip(ids, fixed, strict=True)]
@@ -243,7 +248,7 @@ def inpaint(gen: Generator, motion: Motion, mode: str, *, text: str | None = Non
             "kept_error_global_mm": err_global, "keep_given": keep_given,
             "tokens_kept_error_mm": tokens_err, "tokens_kept_error_global_mm": tokens_global,
             "sampled_kept_error_mm": sampled_err, "tokenizer_kept_error_mm": own_err,
-            "fit_iters": int(fit_iters),
+            "fit_iters": int(fit_iters) if fits else 0,
             "fit_reg": float(fit_reg),
             "seam_step_mm": seam[0], "median_step_mm": seam[1],
             "fixed": [int(f.sum()) for f in fixed], "steps": steps, "seed": seed,

@@ -35,6 +35,15 @@ if TYPE_CHECKING:
     from msq.tokenizer import MSQTokenizer
 
 
+def _tensor(x: Any, device: torch.device) -> Tensor:
+    """An array or tensor (any device, grad or not) -> a float32 tensor on `device`, made
+    outside inference mode so that autograd may save it."""
+    with torch.inference_mode(False):
+        if isinstance(x, Tensor):
+            return x.detach().to(device, torch.float32).clone()
+        return torch.as_tensor(np.asarray(x), dtype=torch.float32, device=device)
+
+
 @dataclass(frozen=True)
 class Fit:
     """Fitted ids per scale `(1, n_s_max)` (padded with -1 as given) and the loss of the given
@@ -96,8 +105,20 @@ def fit_ids(tokenizer: MSQTokenizer, ids: Sequence[Tensor], movable: Sequence[Te
     autograd even under no_grad / inference_mode."""
     if iters < 0:
         raise ValueError(f"iters={iters}: expected a number of fitting steps >= 0")
+    tok = tokenizer
+    if len(ids) != tok.num_scales or len(movable) != tok.num_scales:
+        raise ValueError(f"ids / movable: expected {tok.num_scales} scales, got {len(ids)} / "
+                         f"{len(movable)}")
+    want = tok.preset.token_counts(frames)
+    for s, (i, m) in enumerate(zip(ids, movable, strict=True)):
+        if i.ndim != 2 or i.shape[0] != 1 or m.shape != i.shape:
+            raise ValueError(f"scale {s}: expected ids and movable of one motion, shape "
+                             f"(1, n_s), got {tuple(i.shape)} and {tuple(m.shape)}")
+        if int((i[0] >= 0).sum()) != want[s]:
+            raise ValueError(f"scale {s}: {int((i[0] >= 0).sum())} ids, but {frames} frames "
+                             f"take {want[s]}")
     with torch.inference_mode(False), torch.enable_grad():
-        return _fit(tokenizer, ids, movable, frames, loss, iters, lr, scales, start or {})
+        return _fit(tok, ids, movable, frames, loss, iters, lr, scales, start or {})
 
 
 def _fit(tok: MSQTokenizer, ids: Sequence[Tensor], movable: Sequence[Tensor], frames: int,
@@ -121,6 +142,8 @@ def _fit(tok: MSQTokenizer, ids: Sequence[Tensor], movable: Sequence[Tensor], fr
                       movable[s][:, :count, None].to(device, half.dtype)))
 
     def grid(values: Tensor, low: Tensor, high: Tensor) -> Tensor:
+        # a value past the grid's edge rounds to the edge and gets no gradient there (it stays
+        # at the edge code); what the task table measured
         return round_ste(torch.maximum(torch.minimum(values, high), low))
 
     opt = torch.optim.Adam([p[1] for p in parts], lr=lr)
@@ -169,13 +192,14 @@ def fit_pelvis_ids(tokenizer: MSQTokenizer, feats: Any, target: Any | None = Non
     exactly; frames past K are free), starting from the encoder's ids."""
     if iters < 0:
         raise ValueError(f"iters={iters}: expected a number of fitting steps >= 0")
-    raw = torch.as_tensor(np.asarray(feats)).float().to(tokenizer.mean.device)
+    raw = _tensor(feats, tokenizer.mean.device)
     frames = len(raw)
-    goal = root_path(raw) if target is None else torch.as_tensor(
-        np.asarray(target), dtype=raw.dtype, device=raw.device)
+    goal = root_path(raw) if target is None else _tensor(target, raw.device)
     if goal.ndim != 2 or goal.shape[1] != 3 or not 1 <= len(goal) <= frames:
         raise ValueError(f"target: expected (K, 3) root positions with 1 <= K <= {frames}, "
                          f"got shape {tuple(goal.shape)}")
+    if not bool(torch.isfinite(goal).all()):
+        raise ValueError("target: NaN or inf in the root positions")
     tok = tokenizer
     with torch.no_grad():  # the encoder's ids and their values before rounding
         x, lengths, _ = tok._prepare(raw[None], None)
@@ -205,8 +229,15 @@ def kept_part_loss(source: Any, rows: Any, cols: Any, sampled: Tensor, free: Ten
     the sampled raw features `sampled (T, D)`, in units of the tokenizer's `std (D,)`, where
     `free (T, D)` (bool) says they were generated (what should stay as the transformer drew
     it)."""
-    src = torch.as_tensor(np.asarray(source)).float().to(sampled.device)
-    want = pelvis_relative(joints_from_features(src))[rows][:, cols]
+    if not (np.isfinite(reg_weight) and reg_weight >= 0):
+        raise ValueError(f"reg_weight={reg_weight}: expected a finite weight >= 0")
+    device = sampled.device
+    sampled, std = _tensor(sampled, device), _tensor(std, device)
+    with torch.inference_mode(False):   # autograd saves these: no inference tensors
+        free = torch.as_tensor(free).detach().to(device, torch.bool).clone()
+        if isinstance(rows, (Tensor, np.ndarray)):
+            rows = torch.as_tensor(rows).detach().to(device).clone()
+        want = pelvis_relative(joints_from_features(_tensor(source, device)))[rows][:, cols]
     regularised = reg_weight > 0 and bool(free.any())
 
     def loss(raw: Tensor) -> Tensor:

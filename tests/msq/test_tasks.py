@@ -171,7 +171,7 @@ def test_control_fixes_the_trajectory_tokens(gen):
         control(gen, traj, root="pelvis")
     with pytest.raises(TaskError, match=r"pelvis_tokens='best': expected one of \['fit'"):
         control(gen, traj, pelvis_tokens="best")
-    with pytest.raises(TaskError, match=r"fit_iters=-2: expected a number of fitting steps"):
+    with pytest.raises(TaskError, match=r"fit_iters=-2: expected a whole number"):
         control(gen, traj, fit_iters=-2)
 
 
@@ -278,9 +278,11 @@ def test_inpaint_bad_masks_and_rates(gen, source):
         inpaint(gen, motion, "middle")
     with pytest.raises(TaskError, match="at 30 fps; the model expects 20 fps"):
         inpaint(gen, walk_motion(61, fps=30.0), "prefix")
-    with pytest.raises(TaskError, match=r"fit_iters=-1, fit_reg=0.1: expected a number"):
+    with pytest.raises(TaskError, match=r"fit_iters=-1: expected a whole number of fitting"):
         inpaint(gen, motion, "prefix", fit_iters=-1)
-    with pytest.raises(TaskError, match=r"fit_iters=100, fit_reg=nan: expected"):
+    with pytest.raises(TaskError, match=r"fit_iters=2.5: expected a whole number"):
+        inpaint(gen, motion, "prefix", fit_iters=2.5)
+    with pytest.raises(TaskError, match=r"fit_reg=nan: expected a finite weight >= 0"):
         inpaint(gen, motion, "prefix", fit_reg=float("nan"))
 
 
@@ -366,3 +368,29 @@ def test_control_batch_with_given_heading_and_redraw(gen):
     np.testing.assert_allclose(seen[0][1], out[1].joints, atol=1e-6)  # sample 1 was not
     with pytest.raises(TaskError, match="expected 48 finite yaw angles"):
         control_batch(gen, traj, heading=np.zeros(10))
+
+
+def test_inpaint_fit_under_inference_mode_and_on_joints66(source):
+    """The kept-part fit needs autograd: it runs when the caller samples under
+    torch.inference_mode; a joints66 bundle (no h3d263 joint formulas) keeps its sampled
+    tokens and says so (meta fit_iters 0)."""
+    from msq.tokenizer import MSQTokenizer
+    from msq.transformer import MaskedTransformer, TransformerConfig
+    from msq.transformer_io import Generator
+    from msq_hsi.paths import CHECKOUT
+
+    motion = source[0]
+    gen = tiny_generator()
+    with torch.inference_mode():
+        out, _ = inpaint(gen, motion, "suffix", text="a person walks", seed=2)
+    assert out.meta["fit_iters"] == 100
+    assert out.meta["tokens_kept_error_mm"] < out.meta["sampled_kept_error_mm"]
+    torch.manual_seed(0)
+    tok = MSQTokenizer.from_pretrained(CHECKOUT / "checkpoints" / "msq-joints66")
+    cfg = TransformerConfig(codebook_sizes=tok.codebook_sizes, width=32, depth=1, heads=2,
+                            ff_mult=2, dropout=0.0, max_steps=MAX_STEPS)
+    j66 = Generator(MaskedTransformer(cfg).eval(), tok, None, None,
+                    {"task": "t2m", "fps": tok.fps})
+    out, err = inpaint(j66, motion.resample(tok.fps), "prefix", seed=0)
+    assert out.meta["fit_iters"] == 0 and np.isfinite(err)
+    assert out.meta["tokens_kept_error_mm"] == out.meta["sampled_kept_error_mm"]

@@ -176,3 +176,21 @@ def test_fitted_tokens_bring_a_kept_suffix_back(tok, take, cmu_dir):
     assert errors[0] < min(0.9 * kept_error(start), 1.5 * kept_error(own))
     # holding the generated part (reg 1) moves it less and keeps the kept part less well
     assert changes[1] < changes[0] and errors[1] >= errors[0]
+
+
+def test_fit_ids_refuses_what_it_cannot_fit(tok, take):
+    _, feats = take
+    ids = tok.encode(torch.from_numpy(feats)[None])
+    movable = [torch.ones_like(i, dtype=torch.bool) for i in ids]
+
+    def loss(raw):
+        return raw.abs().mean()
+
+    with pytest.raises(ValueError, match=r"scale 0: expected ids and movable of one motion"):
+        fit_ids(tok, [torch.cat([i, i]) for i in ids], movable, len(feats), loss, 1)
+    with pytest.raises(ValueError, match=r"scale 0: 11 ids, but 96 frames take 8"):
+        fit_ids(tok, ids, movable, 96, loss, 1)
+    with pytest.raises(ValueError, match=r"expected 6 scales, got 5 / 6"):
+        fit_ids(tok, ids[:5], movable, len(feats), loss, 1)
+    with pytest.raises(ValueError, match=r"target: NaN or inf"):
+        fit_pelvis_ids(tok, feats, np.full((10, 3), np.nan))
