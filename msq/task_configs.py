@@ -16,6 +16,13 @@ ROOTS = ("generated", "trajectory", "tokens")       # msq.tasks.control root=
 PELVIS_TOKENS = ("fit", "encode")                   # msq.tasks.control pelvis_tokens=
 
 
+# token fitting (msq.tasks.token_fit): the defaults every entry point takes
+CONTROL_FIT_ITERS = 40    # Adam steps fitting control's pelvis tokens to the path
+INPAINT_FIT_ITERS = 100   # steps fitting inpainting's generated tokens to the kept part
+INPAINT_FIT_REG = 0.1     # weight holding the generated part as sampled in that fit
+MAX_FIT_ITERS = 10_000    # more fitting steps than this is a typo, not a setting
+
+
 @dataclass
 class SamplingConfig:
     checkpoint: str = "checkpoints/msq-t2m"  # generator bundle (msq.transformer_io)
@@ -51,7 +58,7 @@ class ControlConfig(SamplingConfig):
     heading: str = "travel"     # travel (root faces where the pelvis goes) | none (root rotation 0)
     root: str = "trajectory"    # trajectory (pelvis follows exactly) | tokens | generated
     pelvis_tokens: str = "fit"  # fit (pelvis tokens fitted to the path) | encode (encoder's ids)
-    fit_iters: int = 40         # fitting steps (pelvis_tokens=fit)
+    fit_iters: int = CONTROL_FIT_ITERS  # fitting steps (pelvis_tokens=fit)
 
 
 @dataclass
@@ -61,8 +68,8 @@ class InpaintConfig(SamplingConfig):
     text: str | None = None     # optional description
     keep: float | None = None   # temporal modes: fraction of frames kept (default 0.3)
     fps: float | None = None    # the source's frame rate when its file stores none
-    fit_iters: int = 100        # steps fitting the generated tokens to the kept part (0 = none)
-    fit_reg: float = 0.1        # how strongly that fit holds the generated part as sampled
+    fit_iters: int = INPAINT_FIT_ITERS  # steps fitting the generated tokens to the kept part
+    fit_reg: float = INPAINT_FIT_REG    # how strongly that fit holds the generated part
 
 
 @dataclass
@@ -108,7 +115,6 @@ def frame_range(checkpoint: str) -> tuple[int, int] | None:
     return low, min(high, int(meta)) if meta else high
 
 
-MAX_FIT_ITERS = 10_000  # more fitting steps than this is a typo, not a setting (100 take ~1 s)
 
 
 def check_fit(fit_iters: object, fit_reg: object = 0.0, prefix: str = "") -> None:

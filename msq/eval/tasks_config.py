@@ -8,6 +8,7 @@ from pathlib import Path
 from typing import Any
 
 from msq.config import ConfigError, compose
+from msq.task_configs import CONTROL_FIT_ITERS, INPAINT_FIT_ITERS, INPAINT_FIT_REG
 from msq_hsi.paths import checkpoint_path
 
 SECTIONS = ("t2m", "control", "inpaint", "edit")
@@ -38,9 +39,9 @@ class TasksEvalConfig:
     control_heading: str = "travel"
     control_root: str = "trajectory"
     control_pelvis_tokens: str = "fit"
-    control_fit_iters: int = 40
-    inpaint_fit_iters: int = 100
-    inpaint_fit_reg: float = 0.1
+    control_fit_iters: int = CONTROL_FIT_ITERS
+    inpaint_fit_iters: int = INPAINT_FIT_ITERS
+    inpaint_fit_reg: float = INPAINT_FIT_REG
     edit_steps: int = 1
     edit_cfg: float = 1.0
     edit_remask: float = 1.0

@@ -60,7 +60,7 @@ from msq.motion import Motion
 from msq.representation.h3d263 import root_channels
 from msq.rotation import qrot, qyaw, rotate_z, wrap_angle
 from msq.sampling import sample
-from msq.task_configs import HEADINGS, PELVIS_TOKENS, ROOTS, check_fit
+from msq.task_configs import CONTROL_FIT_ITERS, HEADINGS, PELVIS_TOKENS, ROOTS, check_fit
 from msq.tasks.common import (
     FrameHook,
     TaskError,
@@ -83,7 +83,6 @@ if TYPE_CHECKING:
 HEADING_MIN_M = 0.05     # travel (m) that defines the trajectory's initial heading
 HEADING_MIN_SPEED_MS = 0.3   # slower than this the facing direction is held, not re-estimated
 HEADING_SMOOTH_FRAMES = 5    # moving-average window of the unwrapped facing angle
-FIT_ITERS = 40           # Adam steps fitting the pelvis tokens (msq.tasks.token_fit; ~0.3 s)
 MAX_SPEED_MS = 4.0       # sustained pelvis speed a person can be asked for (a run; walks 1-2)
 SPEED_WINDOW_S = 0.25    # the sustained speed is the mean over this window
 MAX_STEP_MS = 10.0       # one frame step faster than this is a jump in the path, not motion
@@ -220,7 +219,7 @@ def control_batch(gen: Generator, trajectory: Any, text: str | None = None, *, n
                   precision: str = "fp32", heading: Any = "travel", root: str = "trajectory",
                   redraw_frames: FrameHook | None = None, redraw_rounds: int = 1,
                   condition: Condition | None = None, pelvis_tokens: str = "fit",
-                  fit_iters: int = FIT_ITERS) -> list[Motion]:
+                  fit_iters: int = CONTROL_FIT_ITERS) -> list[Motion]:
     """`num` motions whose pelvis follows `trajectory` `(T, 3)` (metres, z-up, tokenizer fps),
     in the asked frame; each motion's meta has `pelvis_error_cm` (mean over the T asked
     frames), `tokens_pelvis_error_cm` (the tokens alone: the root the fixed pelvis tokens
@@ -256,12 +255,14 @@ def control_batch(gen: Generator, trajectory: Any, text: str | None = None, *, n
         heading = heading + yaw
     feats = trajectory_features(canon, gen.tokenizer.feature_mean.cpu().numpy(), frames, heading,
                                 gen.tokenizer.fps)
-    encoded = encode_ids(gen, feats)
     fit = None
     if pelvis_tokens == "fit":
         fit = fit_pelvis_ids(gen.tokenizer, feats, root_path(torch.from_numpy(feats[:t])),
                              iters=int(fit_iters))
+        encoded = fit.encoded
         encoded[0] = fit.ids[None].to(encoded[0].dtype)
+    else:
+        encoded = encode_ids(gen, feats)
     traj_ids = [i.expand(int(num), -1).clone() for i in encoded]
     text = text_or_empty(text)
     cond = text_condition(gen, [text] * int(num))[0] if text is not None else None
@@ -333,7 +334,7 @@ def control(gen: Generator, trajectory: Any, text: str | None = None, *,
             length: int | None = None, steps: int = 5, temperature: float = 1.0,
             top_k: int | None = None, cfg_scale: float = 1.0, seed: int | None = 0,
             precision: str = "fp32", heading: Any = "travel", root: str = "trajectory",
-            pelvis_tokens: str = "fit", fit_iters: int = FIT_ITERS) -> tuple[Motion, float]:
+            pelvis_tokens: str = "fit", fit_iters: int = CONTROL_FIT_ITERS) -> tuple[Motion, float]:
     """One motion whose pelvis follows `trajectory` (`control_batch` with num=1): returns
     (Motion in the asked frame, mean pelvis error in cm over the T asked frames)."""
     motion = control_batch(gen, trajectory, text, num=1, length=length, steps=steps,

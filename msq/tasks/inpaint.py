@@ -44,7 +44,7 @@ from msq.motion import Motion
 from msq.sampling import sample
 from msq.scales import body_mask
 from msq.skeleton import BODY_PARTS, NUM_JOINTS, UPPER_BODY
-from msq.task_configs import check_fit
+from msq.task_configs import INPAINT_FIT_ITERS, INPAINT_FIT_REG, check_fit
 from msq.tasks.common import (
     TaskError,
     check_bundle,
@@ -68,8 +68,6 @@ SPATIAL = ("upper", "lower")
 MODES = TEMPORAL + SPATIAL
 DEFAULT_KEEP = 0.3
 DEFAULT_BLEND_S = 0.25  # s of generated frames over which a seam's pose offset is blended away
-FIT_ITERS = 100         # steps fitting the generated tokens to the kept part (msq.tasks.token_fit)
-FIT_REG = 0.1           # weight of "stay what was sampled" on the generated part in that fit
 
 
 def kept_frames(frames: int, mode: str, keep: float = DEFAULT_KEEP) -> np.ndarray:
@@ -156,7 +154,8 @@ def inpaint(gen: Generator, motion: Motion, mode: str, *, text: str | None = Non
             keep: float | None = None, steps: int = 5, temperature: float = 1.0,
             top_k: int | None = None, cfg_scale: float = 1.0, seed: int | None = 0,
             precision: str = "fp32", keep_given: bool = True, blend_s: float = DEFAULT_BLEND_S,
-            fit_iters: int = FIT_ITERS, fit_reg: float = FIT_REG) -> tuple[Motion, float]:
+            fit_iters: int = INPAINT_FIT_ITERS, fit_reg: float = INPAINT_FIT_REG
+            ) -> tuple[Motion, float]:
     """Regenerate the part of `motion` (at the tokenizer's fps) that `mode` does not keep.
     `keep_given` (default): the output carries the kept frames / joints of the source as given
     and the generated part fitted to them (`msq.tasks.inpaint_keep`, seams blended over
@@ -233,7 +232,7 @@ def inpaint(gen: Generator, motion: Motion, mode: str, *, text: str | None = Non
 
     sampled_err = kept_error(sampled_joints)[0]
     # the bar the kept part is held to: the tokenizer's own round trip of the source
-    own = encode_ids(gen, feats)
+    own = src_ids if mode in TEMPORAL else encode_ids(gen, feats)   # temporal: the same ids
     own_err = kept_error(rep.decode(decode_features(gen, own, [frames])[0].numpy()))[0]
     tokens_err, tokens_global = kept_error(decoded)
     if keep_given and mode in TEMPORAL:

@@ -52,7 +52,6 @@ class Fit:
     ids: list[Tensor]
     first_loss: float
     best_loss: float
-    iters: int
 
 
 def _yaw(raw: Tensor) -> tuple[Tensor, Tensor, Tensor, Tensor]:
@@ -170,18 +169,19 @@ def _fit(tok: MSQTokenizer, ids: Sequence[Tensor], movable: Sequence[Tensor], fr
     out = [i.clone().cpu() for i in ids]
     for s, (fsq, _, half, *_), ints in zip(wanted, parts, best[1], strict=True):
         out[s][:, : ints.shape[1]] = codes_to_indices(ints / half, fsq.levels).cpu()
-    return Fit(ids=out, first_loss=first, best_loss=best[0], iters=iters)
+    return Fit(ids=out, first_loss=first, best_loss=best[0])
 
 
 @dataclass(frozen=True)
 class PelvisFit:
-    """The fitted scale-1 ids `(n_1,)` and the mean path error (metres) of MSQ(1, 1) before
-    (the encoder's ids) and after fitting."""
+    """The fitted scale-1 ids `(n_1,)`, the mean path error (metres) of MSQ(1, 1) before (the
+    encoder's ids) and after fitting, and the encoder's ids of every scale `(1, n_s)` (what
+    the fit started from; a caller fixing scale 1 needs them and need not encode again)."""
 
     ids: Tensor
     encoded_error_m: float
     fitted_error_m: float
-    iters: int
+    encoded: list[Tensor]
 
 
 def fit_pelvis_ids(tokenizer: MSQTokenizer, feats: Any, target: Any | None = None,
@@ -190,8 +190,6 @@ def fit_pelvis_ids(tokenizer: MSQTokenizer, feats: Any, target: Any | None = Non
     over the first K <= T frames (canonical y-up root positions; None = all T frames of the path
     the features themselves integrate to, which for trajectory features is the asked path
     exactly; frames past K are free), starting from the encoder's ids."""
-    if iters < 0:
-        raise ValueError(f"iters={iters}: expected a number of fitting steps >= 0")
     raw = _tensor(feats, tokenizer.mean.device)
     frames = len(raw)
     goal = root_path(raw) if target is None else _tensor(target, raw.device)
@@ -210,6 +208,7 @@ def fit_pelvis_ids(tokenizer: MSQTokenizer, feats: Any, target: Any | None = Non
         fsq = tok.quantizers[0]
         pre = bound(fsq.project_in(interpolate(zs[0], down)), fsq.levels)   # (1, n_1, C)
     ids = [i.cpu() for i in ids]
+    encoded = [i.clone() for i in ids]
     movable = [torch.zeros_like(i, dtype=torch.bool) for i in ids]
     movable[0] = ids[0] >= 0
 
@@ -218,7 +217,7 @@ def fit_pelvis_ids(tokenizer: MSQTokenizer, feats: Any, target: Any | None = Non
 
     fit = fit_ids(tok, ids, movable, frames, path_error, iters, lr, scales=[0], start={0: pre})
     return PelvisFit(ids=fit.ids[0][0], encoded_error_m=fit.first_loss,
-                     fitted_error_m=fit.best_loss, iters=iters)
+                     fitted_error_m=fit.best_loss, encoded=encoded)
 
 
 def kept_part_loss(source: Any, rows: Any, cols: Any, sampled: Tensor, free: Tensor,

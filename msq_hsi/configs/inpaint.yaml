@@ -4,7 +4,7 @@ mode: prefix        # prefix | suffix | inbetween (temporal) | upper | lower (bo
 text: null          # optional description
 keep: null          # temporal modes: fraction of frames kept (null = 0.3)
 fps: null           # the source's frame rate when its file stores none
-fit_iters: 100      # steps fitting the generated tokens so the decoded kept part is the source's (msq.tasks.token_fit; about 1 s for 196 frames on 2 idle cores); 0 = the tokens as sampled
+fit_iters: 100      # steps fitting the generated tokens so the decoded kept part is the source's (msq.tasks.token_fit; 0.77 s median for 196 frames on 2 idle threads); 0 = the tokens as sampled
 fit_reg: 0.1        # weight holding the generated part near what was sampled during that fit
 steps: 5
 cfg: 4.0

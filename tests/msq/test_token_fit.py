@@ -101,7 +101,10 @@ def test_fitted_pelvis_tokens_follow_a_curve_the_encoder_loses(tok):
 def test_no_fitting_steps_give_the_encoders_ids(tok, take):
     _, feats = take
     fit = fit_pelvis_ids(tok, feats, iters=0)
-    assert fit.ids.tolist() == tok.encode(torch.from_numpy(feats))[0].tolist()
+    own = tok.encode(torch.from_numpy(feats))
+    assert fit.ids.tolist() == own[0].tolist()
+    # the encoder's ids of every scale come back too (control fixes scale 1 among them)
+    assert [e[0].tolist() for e in fit.encoded] == [o.tolist() for o in own]
     assert fit.fitted_error_m == pytest.approx(fit.encoded_error_m)
     # fitting only the first half of the path leaves the rest free: that half comes closer
     half = root_path(torch.from_numpy(feats[:70].astype(np.float64)))

@@ -10,8 +10,8 @@
 # shipped bundles (checkpoints/msq-t2m, width 128, depth 4; AMD EPYC, 1 thread) on all 450
 # held-out windows and 200 triplets: t2m 177 s, control 63 s, inpainting 319 s (5 modes),
 # editing 11 s (K=1): 570 s in all. That was before the tasks fitted their tokens
-# (msq.tasks.token_fit): the pelvis fit adds about 0.3 s per control window and the kept-part
-# fit about 1 s per inpainting window and mode on 2 idle threads (2026-12-25: control 505 s
+# (msq.tasks.token_fit): the pelvis fit adds 0.22 s per 196-frame control window and the kept-part
+# fit 0.77 s per 196-frame inpainting window and mode (medians, 2 idle threads) (2026-12-25: control 505 s
 # beside other runs; inpainting, see docs/motion_tasks.md). control_fit_iters=0 /
 # inpaint_fit_iters=0 give the old timing (and the tokens as encoded / sampled).
 # To get there, two things are below the HumanML3D protocol and the table's header says so:
