@@ -36,6 +36,7 @@ from hsi.grounding import ground
 from hsi.plugin_types import Candidate, GenerationJob, Grounding, Plan, SceneCrop
 from hsi.plugins import get
 from hsi.plugins import load_scene as registry_load_scene
+from msq.task_configs import FOOT_FIT_ITERS
 
 if TYPE_CHECKING:
     from msq.motion import Motion
@@ -80,6 +81,7 @@ class PipelineConfig:
     precision: str = "fp32"
     root: str = "trajectory"
     pelvis_tokens: str = "fit"
+    foot_fit_iters: int = FOOT_FIT_ITERS  # foot-fit steps (msq.tasks.foot_fit); 0 = as sampled
     planner_options: dict[str, Any] = field(default_factory=dict)
     hook_options: dict[str, dict[str, Any]] = field(default_factory=dict)
     scene_options: dict[str, Any] = field(default_factory=dict)
@@ -114,10 +116,11 @@ class PipelineConfig:
                                 "'text']")
         if self.target is not None and self.target < 0:
             raise PipelineError(f"target={self.target}: expected an instance id (>= 0)")
-        from msq.task_configs import check_sampling
+        from msq.task_configs import check_fit, check_sampling
 
         try:
             check_sampling(self.steps, self.temperature, self.top_k, self.cfg, self.precision)
+            check_fit(self.foot_fit_iters, name="foot_fit_iters")
         except ValueError as err:
             raise PipelineError(str(err)) from None
 
@@ -127,7 +130,7 @@ class PipelineConfig:
                 "cfg": self.cfg,
                 "temperature": self.temperature, "top_k": self.top_k,
                 "precision": self.precision, "root": self.root,
-                "pelvis_tokens": self.pelvis_tokens}
+                "pelvis_tokens": self.pelvis_tokens, "foot_fit_iters": self.foot_fit_iters}
 
 
 @dataclass

@@ -22,6 +22,24 @@ INPAINT_FIT_ITERS = 100   # steps fitting inpainting's generated tokens to the k
 INPAINT_FIT_REG = 0.1     # weight holding the generated part as sampled in that fit
 MAX_FIT_ITERS = 10_000    # more fitting steps than this is a typo, not a setting
 
+# the foot fit (msq.tasks.foot_fit): the generated tokens fitted so planted feet stay still
+FOOT_FIT_ITERS = 60         # Adam steps (0 = the tokens as sampled)
+FOOT_FIT_HEIGHT = 0.05      # m; a foot this close to the floor counts as planted (the metric's)
+FOOT_FIT_SOFTNESS = 0.01    # m; width of the sigmoid that says how planted a foot is
+FOOT_FIT_ALLOWANCE = 0.02   # m; the lowest foot may rise to here (or where it was) for free
+
+
+@dataclass(frozen=True)
+class FootFitWeights:
+    """The weights of `msq.tasks.foot_fit.foot_fit_loss` (each term in its own unit: m, m,
+    m/s, m). One set for text-to-motion and control: measured on held-out windows (README,
+    "Foot fit")."""
+
+    path: float = 1.0     # root distance from the path to follow
+    pose: float = 1.0     # pelvis-relative joint change from the sampled motion
+    skate: float = 2.0    # planted-weighted foot speed
+    ground: float = 30.0  # the lowest foot rising off the ground it had
+
 
 @dataclass
 class SamplingConfig:
@@ -48,6 +66,7 @@ class GenerateConfig(SamplingConfig):
     text: str = "???"           # the description
     length: int | None = None   # frames at the tokenizer's fps; None = the length estimator
     num: int = 1                # samples of the text (outputs OUT_0.npz, OUT_1.npz, ...)
+    foot_fit_iters: int = FOOT_FIT_ITERS  # foot-fit steps (msq.tasks.foot_fit); 0 = as sampled
 
 
 @dataclass
@@ -59,6 +78,7 @@ class ControlConfig(SamplingConfig):
     root: str = "trajectory"    # trajectory (pelvis follows exactly) | tokens | generated
     pelvis_tokens: str = "fit"  # fit (pelvis tokens fitted to the path) | encode (encoder's ids)
     fit_iters: int = CONTROL_FIT_ITERS  # fitting steps (pelvis_tokens=fit)
+    foot_fit_iters: int = FOOT_FIT_ITERS    # foot-fit steps (msq.tasks.foot_fit); 0 = as sampled
 
 
 @dataclass
@@ -70,6 +90,7 @@ class InpaintConfig(SamplingConfig):
     fps: float | None = None    # the source's frame rate when its file stores none
     fit_iters: int = INPAINT_FIT_ITERS  # steps fitting the generated tokens to the kept part
     fit_reg: float = INPAINT_FIT_REG    # how strongly that fit holds the generated part
+    fit_feet: bool = True               # that fit also keeps planted feet still (foot fit terms)
 
 
 @dataclass
@@ -117,12 +138,14 @@ def frame_range(checkpoint: str) -> tuple[int, int] | None:
 
 
 
-def check_fit(fit_iters: object, fit_reg: object = 0.0, prefix: str = "") -> None:
+def check_fit(fit_iters: object, fit_reg: object = 0.0, prefix: str = "",
+              name: str = "fit_iters") -> None:
     """ValueError naming the first token-fitting setting (msq.tasks.token_fit) no run can use:
-    `fit_iters` an integer 0..MAX_FIT_ITERS, `fit_reg` a finite number >= 0."""
+    `fit_iters` (called `prefix + name`) an integer 0..MAX_FIT_ITERS, `fit_reg` a finite
+    number >= 0."""
     if isinstance(fit_iters, bool) or not isinstance(fit_iters, int) or not (
             0 <= fit_iters <= MAX_FIT_ITERS):
-        raise ValueError(f"{prefix}fit_iters={fit_iters!r}: expected a whole number of fitting "
+        raise ValueError(f"{prefix}{name}={fit_iters!r}: expected a whole number of fitting "
                          f"steps from 0 (no fitting) to {MAX_FIT_ITERS}")
     if isinstance(fit_reg, bool) or not isinstance(fit_reg, (int, float)) or not (
             math.isfinite(fit_reg) and fit_reg >= 0):

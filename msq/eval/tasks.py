@@ -91,11 +91,14 @@ def _generate(gen, texts: list[str], frames: list[int], cfg: TasksEvalConfig, se
               bar) -> list[np.ndarray]:
     from msq.tasks import generate_ids
     from msq.tasks.common import decode_features
+    from msq.tasks.foot_fit import fit_feet_batch
 
     out: list[np.ndarray] = []
     for a in range(0, len(texts), cfg.batch):
         ids, fr = generate_ids(gen, texts[a:a + cfg.batch], frames[a:a + cfg.batch],
                                **cfg.sampling(seed * 100_003 + a))
+        if cfg.t2m_foot_fit_iters:
+            ids, _ = fit_feet_batch(gen.tokenizer, ids, fr, iters=cfg.t2m_foot_fit_iters)
         out += [f.numpy() for f in decode_features(gen, ids, fr)]
         bar.update(len(fr))
     return out
@@ -136,7 +139,8 @@ def t2m_section(gen, ev, held: HeldOut, cfg: TasksEvalConfig) -> dict[str, Any]:
     real = real_row(ev, held, cfg.repeats, cfg.seed)
     real.update({k: _cell(v, None) for k, v in cleanup_figures(gt, gen.tokenizer.fps).items()})
     return {"rows": {"real": real, "ours": _over_runs(runs)},
-            "n": len(frames), "runs": cfg.runs, "length_mae_frames": length_err}
+            "n": len(frames), "runs": cfg.runs, "length_mae_frames": length_err,
+            "foot_fit_iters": cfg.t2m_foot_fit_iters}
 
 
 def cleanup_figures(joints: list[np.ndarray], fps: float) -> dict[str, float]:
@@ -181,6 +185,7 @@ def control_section(gen, ev, held: HeldOut, cfg: TasksEvalConfig) -> dict[str, A
                                   heading=cfg.control_heading, root=cfg.control_root,
                                   pelvis_tokens=cfg.control_pelvis_tokens,
                                   fit_iters=cfg.control_fit_iters,
+                                  foot_fit_iters=cfg.control_foot_fit_iters,
                                   **cfg.sampling((cfg.seed + r) * 100_003 + i))
             joints.append(motion.joints)
             errs.append(err)
@@ -198,7 +203,8 @@ def control_section(gen, ev, held: HeldOut, cfg: TasksEvalConfig) -> dict[str, A
     bar.close()
     return {"rows": {"ours": _over_runs(runs)}, "n": n, "runs": cfg.task_runs,
             "heading": cfg.control_heading, "root": cfg.control_root,
-            "pelvis_tokens": cfg.control_pelvis_tokens, "fit_iters": cfg.control_fit_iters}
+            "pelvis_tokens": cfg.control_pelvis_tokens, "fit_iters": cfg.control_fit_iters,
+            "foot_fit_iters": cfg.control_foot_fit_iters}
 
 
 def inpaint_section(gen, ev, held: HeldOut, cfg: TasksEvalConfig) -> dict[str, Any]:
@@ -221,6 +227,7 @@ def inpaint_section(gen, ev, held: HeldOut, cfg: TasksEvalConfig) -> dict[str, A
                     motion, err = inpaint(gen, src, mode, text=held.texts[i],
                                           fit_iters=cfg.inpaint_fit_iters,
                                           fit_reg=cfg.inpaint_fit_reg,
+                                          fit_feet=cfg.inpaint_fit_feet,
                                           **cfg.sampling((cfg.seed + r) * 100_003 + i))
                 except TaskError:
                     skip += 1
@@ -245,7 +252,8 @@ def inpaint_section(gen, ev, held: HeldOut, cfg: TasksEvalConfig) -> dict[str, A
         rows[mode], skipped[mode] = _over_runs(runs), skip
     bar.close()
     return {"rows": rows, "n": n, "runs": cfg.task_runs, "skipped": skipped,
-            "fit_iters": cfg.inpaint_fit_iters, "fit_reg": cfg.inpaint_fit_reg}
+            "fit_iters": cfg.inpaint_fit_iters, "fit_reg": cfg.inpaint_fit_reg,
+            "fit_feet": cfg.inpaint_fit_feet}
 
 
 def _retrieval(gen_emb: np.ndarray, tgt: np.ndarray, src: np.ndarray, repeats: int,
@@ -331,14 +339,17 @@ def section_settings(cfg: TasksEvalConfig, name: str) -> dict[str, Any]:
                   heldout=cfg.heldout, limit=cfg.limit,
                   steps=cfg.steps, cfg_scale=cfg.cfg_scale)
     if name == "t2m":
-        return dict(common, runs=cfg.runs, mm_texts=cfg.mm_texts, mm_gens=cfg.mm_gens)
+        return dict(common, runs=cfg.runs, mm_texts=cfg.mm_texts, mm_gens=cfg.mm_gens,
+                    t2m_foot_fit_iters=cfg.t2m_foot_fit_iters)
     if name == "control":
         common.update(control_heading=cfg.control_heading, control_root=cfg.control_root,
                       control_pelvis_tokens=cfg.control_pelvis_tokens,
-                      control_fit_iters=cfg.control_fit_iters)
+                      control_fit_iters=cfg.control_fit_iters,
+                      control_foot_fit_iters=cfg.control_foot_fit_iters)
     if name == "inpaint":
         common.update(inpaint_fit_iters=cfg.inpaint_fit_iters,
-                      inpaint_fit_reg=cfg.inpaint_fit_reg)
+                      inpaint_fit_reg=cfg.inpaint_fit_reg,
+                      inpaint_fit_feet=cfg.inpaint_fit_feet)
     return dict(common, task_limit=cfg.task_limit, task_runs=cfg.task_runs)
 
 

@@ -8,7 +8,12 @@ from pathlib import Path
 from typing import Any
 
 from msq.config import ConfigError, compose
-from msq.task_configs import CONTROL_FIT_ITERS, INPAINT_FIT_ITERS, INPAINT_FIT_REG
+from msq.task_configs import (
+    CONTROL_FIT_ITERS,
+    FOOT_FIT_ITERS,
+    INPAINT_FIT_ITERS,
+    INPAINT_FIT_REG,
+)
 from msq_hsi.paths import checkpoint_path
 
 SECTIONS = ("t2m", "control", "inpaint", "edit")
@@ -40,8 +45,11 @@ class TasksEvalConfig:
     control_root: str = "trajectory"
     control_pelvis_tokens: str = "fit"
     control_fit_iters: int = CONTROL_FIT_ITERS
+    control_foot_fit_iters: int = FOOT_FIT_ITERS
+    t2m_foot_fit_iters: int = 0
     inpaint_fit_iters: int = INPAINT_FIT_ITERS
     inpaint_fit_reg: float = INPAINT_FIT_REG
+    inpaint_fit_feet: bool = True
     edit_steps: int = 1
     edit_cfg: float = 1.0
     edit_remask: float = 1.0
@@ -97,6 +105,8 @@ def check_config(cfg: TasksEvalConfig) -> None:
 
     try:
         check_fit(cfg.control_fit_iters, prefix="control_")
+        check_fit(cfg.control_foot_fit_iters, prefix="control_", name="foot_fit_iters")
+        check_fit(cfg.t2m_foot_fit_iters, prefix="t2m_", name="foot_fit_iters")
         check_fit(cfg.inpaint_fit_iters, cfg.inpaint_fit_reg, prefix="inpaint_")
     except ValueError as err:
         raise ConfigError(str(err)) from None

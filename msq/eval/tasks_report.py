@@ -73,7 +73,9 @@ def _t2m(sec: dict[str, Any]) -> list[str]:
                    rows)
     mae = sec.get("length_mae_frames")
     lines.append(f"{sec['n']} held-out windows, generated at the ground-truth length, "
-                 f"{sec['runs']} run(s). Length estimator: mean absolute error "
+                 f"{sec['runs']} run(s), {sec.get('foot_fit_iters', 0)} foot-fit steps "
+                 "(msq.tasks.foot_fit; 0 = the tokens as sampled). Length estimator: mean "
+                 "absolute error "
                  + (f"{mae:.1f} frames at 20 fps." if mae is not None else "n/a (no estimator).")
                  + " Real FID: first half of the held-out set vs the second (finite-sample "
                    "floor). MPJPE is a reference figure: t2m is not reconstruction."
@@ -95,7 +97,10 @@ def _control(sec: dict[str, Any]) -> list[str]:
                  f"caption, {sec['runs']} run(s), heading={sec.get('heading', 'travel')}, "
                  f"root={sec.get('root', 'trajectory')}, "
                  f"pelvis_tokens={sec.get('pelvis_tokens', 'encode')} "
-                 f"({sec.get('fit_iters', 0)} fitting steps). Pelvis error: the output's (with "
+                 f"({sec.get('fit_iters', 0)} fitting steps), "
+                 f"{sec.get('foot_fit_iters', 0)} foot-fit steps (msq.tasks.foot_fit: every "
+                 "generated scale fitted to the path and planted feet). Pelvis error: the "
+                 "output's (with "
                  "root=trajectory the asked heading and ground path are written back, so what "
                  "is left is the generated pelvis height; with root=tokens it is the tokens "
                  "alone); tokens alone: the root the fixed pelvis-scale tokens decode to "

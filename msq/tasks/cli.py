@@ -144,12 +144,17 @@ def generate_main(overrides: list[str]) -> None:
         raise TaskError(f"num={cfg.num}: expected at least 1 sample")
     if not cfg.text.strip():
         raise TaskError("text is empty: describe the motion, e.g. text=\"a person walks\"")
+    try:
+        check_fit(cfg.foot_fit_iters, name="foot_fit_iters")
+    except ValueError as err:
+        raise TaskError(str(err)) from None
     check_length(cfg.length, cfg.checkpoint)
     outputs = _check_outputs(cfg.out, cfg.video, cfg.num)
     from msq.tasks.generate import generate
 
     gen = _load(cfg)
-    motions = generate(gen, [cfg.text] * cfg.num, cfg.length, **cfg.sampling())
+    motions = generate(gen, [cfg.text] * cfg.num, cfg.length, foot_fit_iters=cfg.foot_fit_iters,
+                       **cfg.sampling())
     for motion, (out, vid) in zip(motions, outputs, strict=True):
         where = _write(_cleaned(motion, cfg), out, vid)
         print(f"generate {cfg.text!r}: {motion.num_frames} frames at {motion.fps:g} fps "
@@ -167,6 +172,7 @@ def control_main(overrides: list[str]) -> None:
             raise TaskError(f"{key}={getattr(cfg, key)!r}: expected one of {list(allowed)}")
     try:
         check_fit(cfg.fit_iters)
+        check_fit(cfg.foot_fit_iters, name="foot_fit_iters")
     except ValueError as err:
         raise TaskError(str(err)) from None
     check_length(cfg.length, cfg.checkpoint)
@@ -196,7 +202,8 @@ def control_main(overrides: list[str]) -> None:
     gen = _load(cfg)
     motion, err = control(gen, traj, cfg.text, length=cfg.length, heading=cfg.heading,
                           root=cfg.root, pelvis_tokens=cfg.pelvis_tokens,
-                          fit_iters=cfg.fit_iters, **cfg.sampling())
+                          fit_iters=cfg.fit_iters, foot_fit_iters=cfg.foot_fit_iters,
+                          **cfg.sampling())
     motion.meta["trajectory"] = str(path)
     where = _write(_cleaned(motion, cfg), out, vid)
     print(f"control {path.name}: {motion.num_frames} frames, mean pelvis error {err:.1f} cm "
@@ -224,7 +231,8 @@ def inpaint_main(overrides: list[str]) -> None:
     gen = _load(cfg)
     source = at_model_rate(source, cfg.source, gen.tokenizer.fps)
     motion, err = inpaint(gen, source, cfg.mode, text=cfg.text, keep=cfg.keep,
-                          fit_iters=cfg.fit_iters, fit_reg=cfg.fit_reg, **cfg.sampling())
+                          fit_iters=cfg.fit_iters, fit_reg=cfg.fit_reg, fit_feet=cfg.fit_feet,
+                          **cfg.sampling())
     motion.meta["source"] = cfg.source
     cleaned = _cleaned(motion, cfg)
     after = ""

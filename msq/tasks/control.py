@@ -46,6 +46,12 @@ in the motion's meta (`pelvis_error_cm` of the output, `tokens_pelvis_error_cm`,
 `generated_pelvis_error_cm`, and `pelvis_fit_cm`: MSQ(1, 1)'s path error before and after
 fitting). The generated motion is put back into the asked frame by the inverse
 transform and the pelvis error is measured there, over the T asked frames.
+
+Grounding (`foot_fit_iters=`, default `FOOT_FIT_ITERS`; 0 = the tokens as sampled): after
+sampling, the ids of every generated scale (2..) are fitted through the decoder so that the
+root all scales decode to follows the asked path, planted feet stay still and the pose stays
+near what was sampled (`msq.tasks.foot_fit`; the figures in `meta["foot_fit"]`). It runs
+after the redraw seat's last round: the frame hook sees the motions as sampled.
 """
 
 from __future__ import annotations
@@ -60,7 +66,14 @@ from msq.motion import Motion
 from msq.representation.h3d263 import root_channels
 from msq.rotation import qrot, qyaw, rotate_z, wrap_angle
 from msq.sampling import sample
-from msq.task_configs import CONTROL_FIT_ITERS, HEADINGS, PELVIS_TOKENS, ROOTS, check_fit
+from msq.task_configs import (
+    CONTROL_FIT_ITERS,
+    FOOT_FIT_ITERS,
+    HEADINGS,
+    PELVIS_TOKENS,
+    ROOTS,
+    check_fit,
+)
 from msq.tasks.common import (
     FrameHook,
     TaskError,
@@ -74,6 +87,7 @@ from msq.tasks.common import (
     text_or_empty,
     token_counts,
 )
+from msq.tasks.foot_fit import fit_feet_batch
 from msq.tasks.token_fit import fit_pelvis_ids, root_path
 
 if TYPE_CHECKING:
@@ -219,15 +233,16 @@ def control_batch(gen: Generator, trajectory: Any, text: str | None = None, *, n
                   precision: str = "fp32", heading: Any = "travel", root: str = "trajectory",
                   redraw_frames: FrameHook | None = None, redraw_rounds: int = 1,
                   condition: Condition | None = None, pelvis_tokens: str = "fit",
-                  fit_iters: int = CONTROL_FIT_ITERS) -> list[Motion]:
+                  fit_iters: int = CONTROL_FIT_ITERS, foot_fit_iters: int = FOOT_FIT_ITERS
+                  ) -> list[Motion]:
     """`num` motions whose pelvis follows `trajectory` `(T, 3)` (metres, z-up, tokenizer fps),
     in the asked frame; each motion's meta has `pelvis_error_cm` (mean over the T asked
     frames), `tokens_pelvis_error_cm` (the tokens alone: the root the fixed pelvis tokens
     decode to, under the generated pose) and `generated_pelvis_error_cm` (the root all scales
     decode to). `length` frames >= T (None = T). See the module doc for the alignment,
-    `heading`, `root`, `pelvis_tokens` and the redraw seat. `condition`: extra condition
-    inputs for `num` samples beside the text (scene tokens, in the canonical frame
-    `canonical_transform(trajectory, heading)` gives)."""
+    `heading`, `root`, `pelvis_tokens`, `foot_fit_iters` and the redraw seat. `condition`:
+    extra condition inputs for `num` samples beside the text (scene tokens, in the canonical
+    frame `canonical_transform(trajectory, heading)` gives)."""
     check_bundle(gen)
     if root not in ROOTS:
         raise TaskError(f"root={root!r}: expected one of {list(ROOTS)}")
@@ -235,6 +250,7 @@ def control_batch(gen: Generator, trajectory: Any, text: str | None = None, *, n
         raise TaskError(f"pelvis_tokens={pelvis_tokens!r}: expected one of {list(PELVIS_TOKENS)}")
     try:
         check_fit(fit_iters)
+        check_fit(foot_fit_iters, name="foot_fit_iters")
     except ValueError as err:
         raise TaskError(str(err)) from None
     if gen.tokenizer.config.representation != "h3d263":
@@ -317,6 +333,11 @@ def control_batch(gen: Generator, trajectory: Any, text: str | None = None, *, n
                  cfg_scale=cfg_scale, seed=seed, fixed_ids=traj_ids, fixed_mask=fixed_mask,
                  precision=precision, redraw=hook, redraw_rounds=redraw_rounds)
     ids = [i.cpu() for i in ids]
+    fitted = None
+    if foot_fit_iters:  # every generated scale fitted to the path, planted feet still
+        ids, fitted = fit_feet_batch(gen.tokenizer, ids, [frames] * int(num),
+                                     goal=root_path(torch.from_numpy(feats[:t])),
+                                     fixed_scales=(0,), iters=int(foot_fit_iters))
     meta = {"task": "control", "trajectory_frames": t, "yaw": yaw, "origin": origin.tolist(),
             "steps": steps, "seed": seed, "cfg_scale": cfg_scale, "precision": precision,
             "heading": heading if isinstance(heading, str) else "given", "root": root,
@@ -326,7 +347,8 @@ def control_batch(gen: Generator, trajectory: Any, text: str | None = None, *, n
     return [Motion(joints=joints, fps=gen.tokenizer.fps, text=text or "",
                    meta=dict(meta, pelvis_error_cm=err, generated_pelvis_error_cm=generated,
                              tokens_pelvis_error_cm=tokens_err, sample=b,
-                             ids=ids_lists(ids, b)))
+                             ids=ids_lists(ids, b), foot_fit=None if fitted is None else
+                             fitted[b].meta(int(foot_fit_iters))))
             for b, (joints, err, generated, tokens_err) in enumerate(finish(ids))]
 
 
@@ -334,11 +356,13 @@ def control(gen: Generator, trajectory: Any, text: str | None = None, *,
             length: int | None = None, steps: int = 5, temperature: float = 1.0,
             top_k: int | None = None, cfg_scale: float = 1.0, seed: int | None = 0,
             precision: str = "fp32", heading: Any = "travel", root: str = "trajectory",
-            pelvis_tokens: str = "fit", fit_iters: int = CONTROL_FIT_ITERS) -> tuple[Motion, float]:
+            pelvis_tokens: str = "fit", fit_iters: int = CONTROL_FIT_ITERS,
+            foot_fit_iters: int = FOOT_FIT_ITERS) -> tuple[Motion, float]:
     """One motion whose pelvis follows `trajectory` (`control_batch` with num=1): returns
     (Motion in the asked frame, mean pelvis error in cm over the T asked frames)."""
     motion = control_batch(gen, trajectory, text, num=1, length=length, steps=steps,
                            temperature=temperature, top_k=top_k, cfg_scale=cfg_scale,
                            seed=seed, precision=precision, heading=heading, root=root,
-                           pelvis_tokens=pelvis_tokens, fit_iters=fit_iters)[0]
+                           pelvis_tokens=pelvis_tokens, fit_iters=fit_iters,
+                           foot_fit_iters=foot_fit_iters)[0]
     return motion, float(motion.meta["pelvis_error_cm"])

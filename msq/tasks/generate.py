@@ -11,6 +11,7 @@ from torch import Tensor
 
 from msq.motion import Motion
 from msq.sampling import sample
+from msq.task_configs import check_fit
 from msq.tasks.common import (
     FrameHook,
     TaskError,
@@ -25,6 +26,7 @@ from msq.tasks.common import (
     to_motion,
     token_counts,
 )
+from msq.tasks.foot_fit import fit_feet_batch
 from msq.transformer import Condition
 
 if TYPE_CHECKING:
@@ -122,7 +124,7 @@ def generate(gen: Generator, texts: str | Sequence[str],
              temperature: float = 1.0, top_k: int | None = None, cfg_scale: float = 1.0,
              seed: int | None = 0, length_mode: str = "mode", precision: str = "fp32",
              condition: Condition | None = None, redraw_frames: FrameHook | None = None,
-             redraw_rounds: int = 1) -> list[Motion]:
+             redraw_rounds: int = 1, foot_fit_iters: int = 0) -> list[Motion]:
     """Texts (one or a list) -> one Motion per text at the tokenizer's frame rate (20 fps for
     h3d263), in the representation's canonical frame (h3d263: starts at the origin, facing +y).
 
@@ -130,8 +132,14 @@ def generate(gen: Generator, texts: str | Sequence[str],
     (`length_mode` "mode" or "sample"). precision: "fp32" | "bf16" (msq.sampling.sample).
     Each motion's ids per scale are in `meta["ids"]`. `condition`: extra condition inputs
     (`with_condition`); `redraw_frames`: a `msq.tasks.common.FrameHook` that may flag frames
-    of the finished motions to draw again (`redraw_rounds` times at most).
+    of the finished motions to draw again (`redraw_rounds` times at most). `foot_fit_iters`:
+    steps of the foot fit (`msq.tasks.foot_fit`: planted feet still, the sampled path
+    kept; 0 = the tokens as sampled), its figures in `meta["foot_fit"]`.
     """
+    try:
+        check_fit(foot_fit_iters, name="foot_fit_iters")
+    except ValueError as err:
+        raise TaskError(str(err)) from None
     items = as_texts(texts)
     redraw = _FrameRedraw(gen, redraw_frames, items) if redraw_frames is not None else None
     ids, frames = generate_ids(gen, items, lengths, steps=steps, temperature=temperature,
@@ -139,8 +147,13 @@ def generate(gen: Generator, texts: str | Sequence[str],
                                length_mode=length_mode, precision=precision,
                                condition=condition, redraw=redraw,
                                redraw_rounds=redraw_rounds)
+    fitted = None
+    if foot_fit_iters:
+        ids, fitted = fit_feet_batch(gen.tokenizer, ids, frames, iters=int(foot_fit_iters))
     feats = decode_features(gen, ids, frames)
     meta = {"task": "generate", "steps": steps, "temperature": temperature, "top_k": top_k,
             "cfg_scale": cfg_scale, "seed": seed, "precision": precision}
-    return [to_motion(gen, f, t, dict(meta, frames=n, ids=ids_lists(ids, b)))
+    return [to_motion(gen, f, t, dict(meta, frames=n, ids=ids_lists(ids, b),
+                                      foot_fit=None if fitted is None else
+                                      fitted[b].meta(int(foot_fit_iters))))
             for b, (f, t, n) in enumerate(zip(feats, items, frames, strict=True))]

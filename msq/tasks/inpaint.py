@@ -32,7 +32,7 @@ against `median_step_mm`).
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
@@ -44,7 +44,7 @@ from msq.motion import Motion
 from msq.sampling import sample
 from msq.scales import body_mask
 from msq.skeleton import BODY_PARTS, NUM_JOINTS, UPPER_BODY
-from msq.task_configs import INPAINT_FIT_ITERS, INPAINT_FIT_REG, check_fit
+from msq.task_configs import INPAINT_FIT_ITERS, INPAINT_FIT_REG, FootFitWeights, check_fit
 from msq.tasks.common import (
     TaskError,
     check_bundle,
@@ -57,8 +57,9 @@ from msq.tasks.common import (
     text_or_empty,
     token_counts,
 )
+from msq.tasks.foot_fit import foot_fit_loss
 from msq.tasks.inpaint_keep import keep_frames, keep_joints, seam_step
-from msq.tasks.token_fit import fit_ids, kept_part_loss
+from msq.tasks.token_fit import fit_ids, kept_part_loss, root_path
 
 if TYPE_CHECKING:
     from msq.transformer_io import Generator
@@ -154,8 +155,8 @@ def inpaint(gen: Generator, motion: Motion, mode: str, *, text: str | None = Non
             keep: float | None = None, steps: int = 5, temperature: float = 1.0,
             top_k: int | None = None, cfg_scale: float = 1.0, seed: int | None = 0,
             precision: str = "fp32", keep_given: bool = True, blend_s: float = DEFAULT_BLEND_S,
-            fit_iters: int = INPAINT_FIT_ITERS, fit_reg: float = INPAINT_FIT_REG
-            ) -> tuple[Motion, float]:
+            fit_iters: int = INPAINT_FIT_ITERS, fit_reg: float = INPAINT_FIT_REG,
+            fit_feet: bool = True) -> tuple[Motion, float]:
     """Regenerate the part of `motion` (at the tokenizer's fps) that `mode` does not keep.
     `keep_given` (default): the output carries the kept frames / joints of the source as given
     and the generated part fitted to them (`msq.tasks.inpaint_keep`, seams blended over
@@ -169,8 +170,10 @@ def inpaint(gen: Generator, motion: Motion, mode: str, *, text: str | None = Non
     `meta["fixed"]` counts fixed tokens per scale. `fit_iters` > 0: the sampled tokens that are
     not the source's are fitted to the kept part (`msq.tasks.token_fit`, `fit_reg` weighing how
     far the generated part may move); `meta["sampled_kept_error_mm"]` is the kept-part error of
-    the ids as sampled. The fit needs h3d263 (its joint formulas): with another representation
-    the sampled tokens are kept as they are (`meta["fit_iters"]` 0)."""
+    the ids as sampled. `fit_feet` (default): the same fit also keeps planted feet still and
+    the lowest foot on the ground it had (the skate and ground terms of `msq.tasks.foot_fit`).
+    The fit needs h3d263 (its joint formulas): with another representation the sampled tokens
+    are kept as they are (`meta["fit_iters"]` 0)."""
     check_bundle(gen)
     if mode not in MODES:
         raise TaskError(f"mode={mode!r}: expected one of {list(MODES)}")
@@ -218,6 +221,8 @@ def inpaint(gen: Generator, motion: Motion, mode: str, *, text: str | None = Non
         rows = torch.from_numpy(pick[0]) if mode in TEMPORAL else pick[0]
         loss = kept_part_loss(feats, rows, pick[1], sampled.to(tok.mean.device),
                               free.to(tok.mean.device), tok.std, float(fit_reg))
+        if fit_feet:
+            loss = _with_feet(loss, sampled.to(tok.mean.device), tok.fps)
         movable = [(i >= 0) & ~f for i, f in zip(ids, fixed, strict=True)]
         ids = fit_ids(tok, ids, movable, frames, loss, int(fit_iters)).ids
         decoded = rep.decode(decode_features(gen, ids, [frames])[0].numpy())
@@ -248,11 +253,21 @@ def inpaint(gen: Generator, motion: Motion, mode: str, *, text: str | None = Non
             "tokens_kept_error_mm": tokens_err, "tokens_kept_error_global_mm": tokens_global,
             "sampled_kept_error_mm": sampled_err, "tokenizer_kept_error_mm": own_err,
             "fit_iters": int(fit_iters) if fits else 0,
-            "fit_reg": float(fit_reg),
+            "fit_reg": float(fit_reg), "fit_feet": bool(fit_feet) and fits,
             "seam_step_mm": seam[0], "median_step_mm": seam[1],
             "fixed": [int(f.sum()) for f in fixed], "steps": steps, "seed": seed,
             "source": str(motion.meta.get("source", "")), "ids": ids_lists(ids)}
     return Motion(joints=joints, fps=gen.tokenizer.fps, text=text or motion.text, meta=meta), err
+
+
+def _with_feet(loss: Callable[[Tensor], Tensor], sampled: Tensor, fps: float
+               ) -> Callable[[Tensor], Tensor]:
+    """`loss` plus the foot fit's skate and ground terms (`msq.tasks.foot_fit`; no path or
+    pose term: the kept-part loss holds those)."""
+    w = FootFitWeights()
+    feet = foot_fit_loss(sampled, root_path(sampled), FootFitWeights(0.0, 0.0, w.skate, w.ground),
+                         fps)
+    return lambda raw: loss(raw) + feet(raw)
 
 
 def kept_part_change(before: Motion, after: Motion, mode: str, keep: float | None = None

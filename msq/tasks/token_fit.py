@@ -35,7 +35,7 @@ if TYPE_CHECKING:
     from msq.tokenizer import MSQTokenizer
 
 
-def _tensor(x: Any, device: torch.device) -> Tensor:
+def fit_tensor(x: Any, device: torch.device) -> Tensor:
     """An array or tensor (any device, grad or not) -> a float32 tensor on `device`, made
     outside inference mode so that autograd may save it."""
     with torch.inference_mode(False):
@@ -190,9 +190,9 @@ def fit_pelvis_ids(tokenizer: MSQTokenizer, feats: Any, target: Any | None = Non
     over the first K <= T frames (canonical y-up root positions; None = all T frames of the path
     the features themselves integrate to, which for trajectory features is the asked path
     exactly; frames past K are free), starting from the encoder's ids."""
-    raw = _tensor(feats, tokenizer.mean.device)
+    raw = fit_tensor(feats, tokenizer.mean.device)
     frames = len(raw)
-    goal = root_path(raw) if target is None else _tensor(target, raw.device)
+    goal = root_path(raw) if target is None else fit_tensor(target, raw.device)
     if goal.ndim != 2 or goal.shape[1] != 3 or not 1 <= len(goal) <= frames:
         raise ValueError(f"target: expected (K, 3) root positions with 1 <= K <= {frames}, "
                          f"got shape {tuple(goal.shape)}")
@@ -231,12 +231,12 @@ def kept_part_loss(source: Any, rows: Any, cols: Any, sampled: Tensor, free: Ten
     if not (np.isfinite(reg_weight) and reg_weight >= 0):
         raise ValueError(f"reg_weight={reg_weight}: expected a finite weight >= 0")
     device = sampled.device
-    sampled, std = _tensor(sampled, device), _tensor(std, device)
+    sampled, std = fit_tensor(sampled, device), fit_tensor(std, device)
     with torch.inference_mode(False):   # autograd saves these: no inference tensors
         free = torch.as_tensor(free).detach().to(device, torch.bool).clone()
         if isinstance(rows, (Tensor, np.ndarray)):
             rows = torch.as_tensor(rows).detach().to(device).clone()
-        want = pelvis_relative(joints_from_features(_tensor(source, device)))[rows][:, cols]
+        want = pelvis_relative(joints_from_features(fit_tensor(source, device)))[rows][:, cols]
     regularised = reg_weight > 0 and bool(free.any())
 
     def loss(raw: Tensor) -> Tensor:

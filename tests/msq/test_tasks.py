@@ -351,8 +351,10 @@ def test_control_batch_with_given_heading_and_redraw(gen):
         flags[10:20] = True
         return [flags, None]
 
+    # the hook sees the motions as sampled; the foot fit runs after its last round (off here,
+    # so that what it saw can be compared with what comes back)
     out = control_batch(gen, traj, "a person walks", num=2, seed=3, heading=yaw,
-                        redraw_frames=hook)
+                        redraw_frames=hook, foot_fit_iters=0)
     assert len(out) == 2 and out[0].meta["ids"][0] == out[1].meta["ids"][0]
     assert out[0].meta["ids"][1:] != out[1].meta["ids"][1:]
     j = out[0].joints

@@ -156,6 +156,10 @@ def test_bad_config_errors_clearly(setup, tmp_path, capsys):
         check_config(tasks_config(_overrides(setup, "x", sections="[t2m,dance]")))
     with pytest.raises(ConfigError, match="runs=0: expected at least 1"):
         check_config(tasks_config(_overrides(setup, "x", runs=0)))
+    with pytest.raises(ConfigError, match="t2m_foot_fit_iters=-1: expected a whole number"):
+        check_config(tasks_config(_overrides(setup, "x", t2m_foot_fit_iters=-1)))
+    with pytest.raises(ConfigError, match="control_foot_fit_iters=1.5: expected a value of type"):
+        check_config(tasks_config(_overrides(setup, "x", control_foot_fit_iters=1.5)))
     rc = main(["evaluate-tasks", f"checkpoint={tmp_path / 'nope'}", f"out={tmp_path / 'o'}"])
     assert rc == 1 and "checkpoint=" in capsys.readouterr().err
     assert not (tmp_path / "o.json").exists() and not (tmp_path / "o.md").exists()
