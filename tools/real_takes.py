@@ -181,7 +181,8 @@ def measure(root: Path, checkpoints: list[str]) -> None:
           + " | ".join(f"{np.mean(v):.1f}" for v in pooled.values()) + " |")
 
 
-def control_paths(root: Path, checkpoint: str, fit_iters: int = 40) -> None:
+def control_paths(root: Path, checkpoint: str, fit_iters: int = 40,
+                  foot_fit_iters: int = 60) -> None:
     import time
 
     import torch
@@ -193,10 +194,10 @@ def control_paths(root: Path, checkpoint: str, fit_iters: int = 40) -> None:
     gen = load_generator(checkpoint)
     all_takes, start = takes(root), time.perf_counter()
     print(f"command: python tools/real_takes.py control --checkpoint {checkpoint} "
-          f"--fit-iters {fit_iters}")
+          f"--fit-iters {fit_iters} --foot-fit-iters {foot_fit_iters}")
     print("| take | windows | path tokens, encoded | fitted | tokens alone, encoded | fitted | "
-          "fitted: horizontal | fitted: height |")
-    print("|---|---|---|---|---|---|---|---|")
+          "fitted: horizontal | fitted: height | all scales' root, no foot fit | foot fit |")
+    print("|---|---|---|---|---|---|---|---|---|---|")
     pooled: list[list[float]] = []
     for name in HELD_BVH + HELD_AMC:
         m = all_takes[name].resample(20.0)
@@ -204,14 +205,17 @@ def control_paths(root: Path, checkpoint: str, fit_iters: int = 40) -> None:
         for k, s in enumerate(range(0, max(len(m.joints) - WINDOW, 0) + 1, STRIDE)):
             path = m.joints[s:s + WINDOW, 0].astype(np.float64)
             row = []
-            for how in ("encode", "fit"):
+            # the encoder's tokens alone, then the fitted ones without and with the foot fit
+            for how, feet in (("encode", 0), ("fit", 0), ("fit", foot_fit_iters)):
                 out, err = control(gen, path, None, cfg_scale=4.0, seed=k, root="tokens",
-                                   pelvis_tokens=how, fit_iters=fit_iters)
+                                   pelvis_tokens=how, fit_iters=fit_iters,
+                                   foot_fit_iters=feet)
                 fit = out.meta.get("pelvis_fit_cm", [np.nan, np.nan])
                 off = (out.joints[:, 0] - path) * 100.0
                 row.append((fit[0], fit[1], err, np.linalg.norm(off[:, :2], axis=1).mean(),
-                            np.abs(off[:, 2]).mean()))
-            rows.append([row[1][0], row[1][1], row[0][2], row[1][2], row[1][3], row[1][4]])
+                            np.abs(off[:, 2]).mean(), out.meta["generated_pelvis_error_cm"]))
+            rows.append([row[1][0], row[1][1], row[0][2], row[1][2], row[1][3], row[1][4],
+                         row[1][5], row[2][5]])
         pooled += rows
         print(f"| {name} | {len(rows)} | " + " | ".join(f"{v:.1f}" for v in np.mean(rows, 0))
               + " |")
@@ -234,6 +238,8 @@ def main() -> None:
     ap.add_argument("--seed", type=int, default=0, help="write: seed of the body shapes")
     ap.add_argument("--fit-iters", type=int, default=40,
                     help="control: fitting steps of the pelvis tokens")
+    ap.add_argument("--foot-fit-iters", type=int, default=60,
+                    help="control: foot-fit steps of the last column (msq.tasks.foot_fit)")
     args = ap.parse_args()
     from msq_hsi.paths import data_root
 
@@ -257,7 +263,9 @@ def main() -> None:
     elif args.what == "control":
         if args.fit_iters < 0:
             ap.error(f"--fit-iters {args.fit_iters}: expected a number of steps >= 0")
-        control_paths(root, checkpoints[0], args.fit_iters)
+        if args.foot_fit_iters < 0:
+            ap.error(f"--foot-fit-iters {args.foot_fit_iters}: expected a number of steps >= 0")
+        control_paths(root, checkpoints[0], args.fit_iters, args.foot_fit_iters)
     else:
         measure(root, checkpoints)
 

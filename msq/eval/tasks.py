@@ -32,6 +32,7 @@ import numpy as np
 
 from msq.eval import metrics as M
 from msq.eval.heldout import HeldOut, load_heldout, load_triplets, subset
+from msq.eval.task_rows import cell, over_runs, pad, progress, rep_h3d263
 from msq.eval.tasks_config import (
     INPAINT_MODES,
     SECTIONS,
@@ -39,65 +40,33 @@ from msq.eval.tasks_config import (
     check_config,
     tasks_config,
 )
+from msq.eval.tasks_edit import edit_section
 from msq.metrics import mpjpe
 from msq_hsi.atomic import write_atomic
-
-# -- rows -------------------------------------------------------------------------------------
-
-def _cell(mean: float, ci: float | None) -> dict[str, float | None]:
-    """ci None: a single figure with no spread to report (one run, no shuffles)."""
-    return {"mean": float(mean), "ci": None if ci is None else float(ci)}
-
-
-def _over_runs(runs: list[dict[str, float]]) -> dict[str, dict[str, float]]:
-    """Per-run figures -> mean and 95% half-width over runs; with one run, the shuffles' CI."""
-    keys = [k for k in runs[0] if not k.endswith("_ci") and k not in ("n", "batch_size")]
-    if len(runs) == 1:
-        return {k: _cell(runs[0][k], runs[0].get(f"{k}_ci")) for k in keys}
-    return {k: _cell(*M.confidence_interval([r[k] for r in runs])) for k in keys}
-
-
-def _rep(fps: float = 20.0):
-    from msq.representation import get_representation
-
-    return get_representation("h3d263", fps=fps)
-
-
-def _pad(clips: list[np.ndarray]) -> tuple[np.ndarray, np.ndarray]:
-    from msq.eval.evaluator import pad_features
-
-    return pad_features(clips)
 
 
 def real_row(ev, held: HeldOut, repeats: int, seed: int) -> dict[str, dict[str, float]]:
     """The "Real (held-out)" row: R-precision, MM-Dist, Diversity, skating over shuffles; FID of
     the first half against the second."""
-    feats, lengths = _pad(held.feats)
+    feats, lengths = pad(held.feats)
     row = ev.score_set(feats, lengths, held.texts, repeats=repeats, seed=seed)
     half = len(feats) // 2
     emb = ev.embed_motion(feats, lengths)
     row["fid"] = M.frechet_distance(emb[:half], emb[half:]) if half >= 2 else float("nan")
-    return _over_runs([row])
-
-
-def _bar(total: int, desc: str, on: bool):
-    from tqdm import tqdm
-
-    return tqdm(total=total, desc=desc, unit="motion", disable=not on, dynamic_ncols=True,
-                mininterval=1.0, file=sys.stderr)
+    return over_runs([row])
 
 
 def _generate(gen, texts: list[str], frames: list[int], cfg: TasksEvalConfig, seed: int,
               bar) -> list[np.ndarray]:
     from msq.tasks import generate_ids
     from msq.tasks.common import decode_features
-    from msq.tasks.foot_fit import fit_feet_batch
+    from msq.tasks.foot_fit import can_fit_feet, fit_feet_batch
 
     out: list[np.ndarray] = []
     for a in range(0, len(texts), cfg.batch):
         ids, fr = generate_ids(gen, texts[a:a + cfg.batch], frames[a:a + cfg.batch],
                                **cfg.sampling(seed * 100_003 + a))
-        if cfg.t2m_foot_fit_iters:
+        if cfg.t2m_foot_fit_iters and can_fit_feet(gen.tokenizer):
             ids, _ = fit_feet_batch(gen.tokenizer, ids, fr, iters=cfg.t2m_foot_fit_iters)
         out += [f.numpy() for f in decode_features(gen, ids, fr)]
         bar.update(len(fr))
@@ -111,19 +80,19 @@ def t2m_section(gen, ev, held: HeldOut, cfg: TasksEvalConfig) -> dict[str, Any]:
     from msq.tasks.generate import predict_lengths
 
     frames = [int(n) for n in held.lengths]
-    real_feats, real_lengths = _pad(held.feats)
+    real_feats, real_lengths = pad(held.feats)
     rep = gen.tokenizer.representation
     gt = [rep.decode(f) for f in held.feats]
     k = min(cfg.mm_texts, len(held.texts))
-    bar = _bar(cfg.runs * (len(frames) + k * cfg.mm_gens), "t2m", cfg.progress)
+    bar = progress(cfg.runs * (len(frames) + k * cfg.mm_gens), "t2m", cfg.progress)
     mm_texts = [t for t in held.texts[:k] for _ in range(cfg.mm_gens)]
     mm_frames = [f for f in frames[:k] for _ in range(cfg.mm_gens)]
     runs = []
     for r in range(cfg.runs):
         out = _generate(gen, held.texts, frames, cfg, cfg.seed + r, bar)
-        mm_feats, mm_lengths = _pad(_generate(gen, mm_texts, mm_frames, cfg, cfg.seed + r + 7919,
+        mm_feats, mm_lengths = pad(_generate(gen, mm_texts, mm_frames, cfg, cfg.seed + r + 7919,
                                               bar))
-        row = ev.score_set(*_pad(out), held.texts, real_feats=real_feats,
+        row = ev.score_set(*pad(out), held.texts, real_feats=real_feats,
                            real_lengths=real_lengths, repeats=cfg.repeats, seed=cfg.seed + r,
                            mm_feats=mm_feats.reshape(k, cfg.mm_gens, *mm_feats.shape[1:]),
                            mm_lengths=mm_lengths.reshape(k, cfg.mm_gens))
@@ -137,8 +106,8 @@ def t2m_section(gen, ev, held: HeldOut, cfg: TasksEvalConfig) -> dict[str, Any]:
         pred = predict_lengths(gen, text_condition(gen, held.texts)[1])
         length_err = float(np.mean(np.abs(np.array(pred) - np.array(frames))))
     real = real_row(ev, held, cfg.repeats, cfg.seed)
-    real.update({k: _cell(v, None) for k, v in cleanup_figures(gt, gen.tokenizer.fps).items()})
-    return {"rows": {"real": real, "ours": _over_runs(runs)},
+    real.update({k: cell(v, None) for k, v in cleanup_figures(gt, gen.tokenizer.fps).items()})
+    return {"rows": {"real": real, "ours": over_runs(runs)},
             "n": len(frames), "runs": cfg.runs, "length_mae_frames": length_err,
             "foot_fit_iters": cfg.t2m_foot_fit_iters}
 
@@ -165,9 +134,9 @@ def cleanup_figures(joints: list[np.ndarray], fps: float) -> dict[str, float]:
 def _score_outputs(ev, joints: list[np.ndarray], texts: list[str], held: HeldOut,
                    cfg: TasksEvalConfig, seed: int) -> dict[str, float]:
     """R-precision, FID (vs all held-out windows) and skating of task outputs `(T_i, 22, 3)`."""
-    rep = _rep(ev.model.config.fps)
-    feats, lengths = _pad([rep.encode(j).astype(np.float32) for j in joints])
-    real_feats, real_lengths = _pad(held.feats)
+    rep = rep_h3d263(ev.model.config.fps)
+    feats, lengths = pad([rep.encode(j).astype(np.float32) for j in joints])
+    real_feats, real_lengths = pad(held.feats)
     row = ev.score_set(feats, lengths, texts, real_feats=real_feats, real_lengths=real_lengths,
                        repeats=cfg.repeats, seed=seed)
     return row | cleanup_figures(joints, ev.model.config.fps)
@@ -177,7 +146,7 @@ def control_section(gen, ev, held: HeldOut, cfg: TasksEvalConfig) -> dict[str, A
     from msq.tasks import control
 
     n = len(held.texts)
-    bar, runs = _bar(cfg.task_runs * n, "control", cfg.progress), []
+    bar, runs = progress(cfg.task_runs * n, "control", cfg.progress), []
     for r in range(cfg.task_runs):
         joints, errs, generated, by_tokens, fitted = [], [], [], [], []
         for i in range(n):
@@ -201,7 +170,7 @@ def control_section(gen, ev, held: HeldOut, cfg: TasksEvalConfig) -> dict[str, A
                                                              np.mean(fitted, axis=0))
         runs.append(row)
     bar.close()
-    return {"rows": {"ours": _over_runs(runs)}, "n": n, "runs": cfg.task_runs,
+    return {"rows": {"ours": over_runs(runs)}, "n": n, "runs": cfg.task_runs,
             "heading": cfg.control_heading, "root": cfg.control_root,
             "pelvis_tokens": cfg.control_pelvis_tokens, "fit_iters": cfg.control_fit_iters,
             "foot_fit_iters": cfg.control_foot_fit_iters}
@@ -214,7 +183,7 @@ def inpaint_section(gen, ev, held: HeldOut, cfg: TasksEvalConfig) -> dict[str, A
     from msq.tasks import TaskError, inpaint
 
     n = len(held.texts)
-    bar = _bar(cfg.task_runs * n * len(INPAINT_MODES), "inpaint", cfg.progress)
+    bar = progress(cfg.task_runs * n * len(INPAINT_MODES), "inpaint", cfg.progress)
     rows, skipped = {}, {}
     for mode in INPAINT_MODES:
         runs = []
@@ -249,65 +218,11 @@ def inpaint_section(gen, ev, held: HeldOut, cfg: TasksEvalConfig) -> dict[str, A
             row["seam_step_mm"] = float(np.mean(seams)) if mode in ("prefix", "suffix",
                                                                    "inbetween") else float("nan")
             runs.append(row)
-        rows[mode], skipped[mode] = _over_runs(runs), skip
+        rows[mode], skipped[mode] = over_runs(runs), skip
     bar.close()
     return {"rows": rows, "n": n, "runs": cfg.task_runs, "skipped": skipped,
             "fit_iters": cfg.inpaint_fit_iters, "fit_reg": cfg.inpaint_fit_reg,
             "fit_feet": cfg.inpaint_fit_feet}
-
-
-def _retrieval(gen_emb: np.ndarray, tgt: np.ndarray, src: np.ndarray, repeats: int,
-               seed: int) -> dict[str, float]:
-    rng = np.random.default_rng(seed)
-    bs = min(32, len(gen_emb))
-    runs = [M.motionfix_retrieval(gen_emb, tgt, src, batch_size=bs, rng=rng)
-            for _ in range(repeats)]
-    row: dict[str, float] = {"batch_size": float(bs)}
-    for k in runs[0]:
-        row[k], row[f"{k}_ci"] = M.confidence_interval([x[k] for x in runs])
-    return row
-
-
-def edit_section(gen_edit, ev, cfg: TasksEvalConfig) -> dict[str, Any]:
-    if gen_edit is None:
-        return {"rows": {}, "not_run": "no edit checkpoint"}
-    from msq.motion import Motion
-    from msq.tasks import edit
-    from msq.tasks.common import max_frames
-
-    fps = gen_edit.tokenizer.fps
-    src, tgt, texts = load_triplets(cfg.edits_heldout, cfg.edit_limit, max_frames(gen_edit), fps)
-    rep = _rep(ev.model.config.fps)
-
-    def embed(joints: list[np.ndarray]) -> np.ndarray:
-        return ev.embed_motion(*_pad([rep.encode(j).astype(np.float32) for j in joints]))
-
-    src_emb, tgt_emb = embed(src), embed(tgt)
-    bar, runs = _bar(cfg.task_runs * len(src), "edit", cfg.progress), []
-    for r in range(cfg.task_runs):
-        out = []
-        for i, (s, t) in enumerate(zip(src, texts, strict=True)):
-            out.append(edit(gen_edit, Motion(s, fps), t, remask=cfg.edit_remask,
-                            residual=cfg.edit_residual,
-                            **cfg.sampling((cfg.seed + r) * 100_003 + i, edit=True)).joints)
-            bar.update()
-        runs.append(_retrieval(embed(out), tgt_emb, src_emb, cfg.repeats, cfg.seed + r))
-    bar.close()
-    base = _retrieval(src_emb, tgt_emb, src_emb, cfg.repeats, cfg.seed)
-    # the source through the edit bundle's tokenizer and nothing else: what any output of the
-    # tokens keeps of the source at best
-    from msq.tasks.common import decode_features, encode_ids
-
-    trip_rep = gen_edit.tokenizer.representation
-    trip = []
-    for s in src:
-        f = trip_rep.encode(s)
-        trip.append(trip_rep.decode(decode_features(gen_edit, encode_ids(gen_edit, f),
-                                                    [len(f)])[0].numpy()))
-    roundtrip = _retrieval(embed(trip), tgt_emb, src_emb, cfg.repeats, cfg.seed)
-    return {"rows": {"ours": _over_runs(runs), "roundtrip": _over_runs([roundtrip]),
-                     "source": _over_runs([base])}, "n": len(src), "runs": cfg.task_runs,
-            "remask": cfg.edit_remask, "residual": cfg.edit_residual}
 
 
 # -- the run ----------------------------------------------------------------------------------

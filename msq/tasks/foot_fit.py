@@ -28,8 +28,9 @@ from __future__ import annotations
 
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
+import numpy as np
 import torch
 from torch import Tensor
 
@@ -74,13 +75,21 @@ def foot_heights(joints: Tensor) -> Tensor:
     return joints[:, list(FEET), 1]
 
 
-def foot_fit_loss(sampled: Tensor, goal: Tensor, weights: FootFitWeights, fps: float
-                  ) -> Callable[[Tensor], Tensor]:
+def foot_fit_loss(sampled: Tensor, goal: Tensor, weights: FootFitWeights, fps: float,
+                  where: Any | None = None) -> Callable[[Tensor], Tensor]:
     """The loss above on raw features `(T, D)`, for the sampled raw features `sampled (T, D)`
-    and the root path `goal (K, 3)` (K <= T, canonical y-up)."""
+    and the root path `goal (K, 3)` (K <= T, canonical y-up). `where` `(T,)` bool: the frames
+    the skate and ground terms read (None = all; inpainting: the generated ones, since the
+    output carries the kept frames as given)."""
     sampled = fit_tensor(sampled, sampled.device)
     goal = fit_tensor(goal, sampled.device)
     with torch.inference_mode(False):
+        on = (torch.ones(len(sampled), dtype=torch.bool) if where is None else
+              torch.as_tensor(np.asarray(where, bool)).clone()).to(sampled.device)
+        steps = (on[1:] & on[:-1]).to(sampled.dtype)[:, None]                     # (T-1, 1)
+        frames = on.to(sampled.dtype)
+        if len(on) != len(sampled):
+            raise ValueError(f"where: {len(on)} frames for a motion of {len(sampled)}")
         joints = joints_from_features(sampled)
         rel = _relative(joints)
         heights = foot_heights(joints)
@@ -95,8 +104,10 @@ def foot_fit_loss(sampled: Tensor, goal: Tensor, weights: FootFitWeights, fps: f
         h = feet[..., 1] - floor
         planted = torch.sigmoid((FOOT_FIT_HEIGHT - h) / FOOT_FIT_SOFTNESS)
         speed = (feet[1:, :, [0, 2]] - feet[:-1, :, [0, 2]]).norm(dim=-1) * fps   # (T-1, 4)
-        skate = (planted[1:] * planted[:-1] * speed).mean()
-        ground = torch.relu(h.min(dim=1).values - allowed).mean()
+        skate = (planted[1:] * planted[:-1] * speed * steps).sum() / (
+            steps.sum() * speed.shape[1]).clamp_min(1.0)
+        ground = (torch.relu(h.min(dim=1).values - allowed) * frames).sum() / (
+            frames.sum().clamp_min(1.0))
         return (weights.path * path + weights.pose * pose + weights.skate * skate
                 + weights.ground * ground)
 
@@ -134,6 +145,14 @@ def fit_feet_ids(tokenizer: MSQTokenizer, ids: Sequence[Tensor], frames: int, *,
     return FootFit(ids=fit.ids, loss_before=fit.first_loss, loss_after=fit.best_loss,
                    pose_change_mm=float(change) * 1000.0,
                    path_error_cm=(float(before) * 100.0, float(after) * 100.0))
+
+
+def can_fit_feet(tokenizer: MSQTokenizer) -> bool:
+    """Whether the foot fit can read this tokenizer's raw features: it integrates joints with
+    h3d263's formulas (`token_fit.joints_from_features`), so joints66 and root-relative
+    tokenizers keep their tokens as sampled."""
+    return (tokenizer.config.representation == "h3d263"
+            and not getattr(tokenizer.config, "root_relative", False))
 
 
 def fit_feet_batch(tokenizer: MSQTokenizer, ids: Sequence[Tensor], frames: Sequence[int], *,

@@ -26,7 +26,7 @@ from msq.tasks.common import (
     to_motion,
     token_counts,
 )
-from msq.tasks.foot_fit import fit_feet_batch
+from msq.tasks.foot_fit import can_fit_feet, fit_feet_batch
 from msq.transformer import Condition
 
 if TYPE_CHECKING:
@@ -134,7 +134,8 @@ def generate(gen: Generator, texts: str | Sequence[str],
     (`with_condition`); `redraw_frames`: a `msq.tasks.common.FrameHook` that may flag frames
     of the finished motions to draw again (`redraw_rounds` times at most). `foot_fit_iters`:
     steps of the foot fit (`msq.tasks.foot_fit`: planted feet still, the sampled path
-    kept; 0 = the tokens as sampled), its figures in `meta["foot_fit"]`.
+    kept; 0 = the tokens as sampled; a joints66 or root-relative tokenizer keeps them as sampled,
+    `meta["foot_fit"]` None), its figures in `meta["foot_fit"]`.
     """
     try:
         check_fit(foot_fit_iters, name="foot_fit_iters")
@@ -148,7 +149,7 @@ def generate(gen: Generator, texts: str | Sequence[str],
                                condition=condition, redraw=redraw,
                                redraw_rounds=redraw_rounds)
     fitted = None
-    if foot_fit_iters:
+    if foot_fit_iters and can_fit_feet(gen.tokenizer):
         ids, fitted = fit_feet_batch(gen.tokenizer, ids, frames, iters=int(foot_fit_iters))
     feats = decode_features(gen, ids, frames)
     meta = {"task": "generate", "steps": steps, "temperature": temperature, "top_k": top_k,

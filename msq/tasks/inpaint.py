@@ -171,7 +171,8 @@ def inpaint(gen: Generator, motion: Motion, mode: str, *, text: str | None = Non
     not the source's are fitted to the kept part (`msq.tasks.token_fit`, `fit_reg` weighing how
     far the generated part may move); `meta["sampled_kept_error_mm"]` is the kept-part error of
     the ids as sampled. `fit_feet` (default): the same fit also keeps planted feet still and
-    the lowest foot on the ground it had (the skate and ground terms of `msq.tasks.foot_fit`).
+    the lowest foot on the ground it had over the generated frames (the skate and ground terms
+    of `msq.tasks.foot_fit`; not in upper mode, which keeps the legs).
     The fit needs h3d263 (its joint formulas): with another representation the sampled tokens
     are kept as they are (`meta["fit_iters"]` 0)."""
     check_bundle(gen)
@@ -221,8 +222,9 @@ def inpaint(gen: Generator, motion: Motion, mode: str, *, text: str | None = Non
         rows = torch.from_numpy(pick[0]) if mode in TEMPORAL else pick[0]
         loss = kept_part_loss(feats, rows, pick[1], sampled.to(tok.mean.device),
                               free.to(tok.mean.device), tok.std, float(fit_reg))
-        if fit_feet:
-            loss = _with_feet(loss, sampled.to(tok.mean.device), tok.fps)
+        if fit_feet and mode != "upper":   # upper keeps the legs: no foot of its own
+            loss = _with_feet(loss, sampled.to(tok.mean.device), tok.fps,
+                              ~kept if mode in TEMPORAL else None)
         movable = [(i >= 0) & ~f for i, f in zip(ids, fixed, strict=True)]
         ids = fit_ids(tok, ids, movable, frames, loss, int(fit_iters)).ids
         decoded = rep.decode(decode_features(gen, ids, [frames])[0].numpy())
@@ -253,20 +255,21 @@ def inpaint(gen: Generator, motion: Motion, mode: str, *, text: str | None = Non
             "tokens_kept_error_mm": tokens_err, "tokens_kept_error_global_mm": tokens_global,
             "sampled_kept_error_mm": sampled_err, "tokenizer_kept_error_mm": own_err,
             "fit_iters": int(fit_iters) if fits else 0,
-            "fit_reg": float(fit_reg), "fit_feet": bool(fit_feet) and fits,
+            "fit_reg": float(fit_reg), "fit_feet": bool(fit_feet) and fits and mode != "upper",
             "seam_step_mm": seam[0], "median_step_mm": seam[1],
             "fixed": [int(f.sum()) for f in fixed], "steps": steps, "seed": seed,
             "source": str(motion.meta.get("source", "")), "ids": ids_lists(ids)}
     return Motion(joints=joints, fps=gen.tokenizer.fps, text=text or motion.text, meta=meta), err
 
 
-def _with_feet(loss: Callable[[Tensor], Tensor], sampled: Tensor, fps: float
-               ) -> Callable[[Tensor], Tensor]:
-    """`loss` plus the foot fit's skate and ground terms (`msq.tasks.foot_fit`; no path or
-    pose term: the kept-part loss holds those)."""
+def _with_feet(loss: Callable[[Tensor], Tensor], sampled: Tensor, fps: float,
+               where: np.ndarray | None) -> Callable[[Tensor], Tensor]:
+    """`loss` plus the foot fit's skate and ground terms over the frames `where` (`(T,)`
+    bool, None = all) (`msq.tasks.foot_fit`; no path or pose term: the kept-part loss holds
+    those)."""
     w = FootFitWeights()
     feet = foot_fit_loss(sampled, root_path(sampled), FootFitWeights(0.0, 0.0, w.skate, w.ground),
-                         fps)
+                         fps, where)
     return lambda raw: loss(raw) + feet(raw)
 
 

@@ -134,3 +134,13 @@ def test_bad_foot_fit_settings(gen):
     ids = gen.tokenizer.encode(torch.zeros(1, 40, 263))
     with pytest.raises(ValueError, match=r"goal: expected \(K, 3\)"):
         fit_feet_ids(gen.tokenizer, ids, 40, goal=torch.zeros(41, 3), iters=1)
+
+
+def test_only_h3d263_tokenizers_are_foot_fitted(gen):
+    from msq.tasks.foot_fit import can_fit_feet
+    from msq.tokenizer import MSQTokenizer
+
+    assert can_fit_feet(gen.tokenizer)
+    # joints66 stores positions, not h3d263's channels: the fit's joint formulas do not apply
+    assert not can_fit_feet(MSQTokenizer.from_pretrained(CHECKOUT / "checkpoints" /
+                                                         "msq-joints66"))
