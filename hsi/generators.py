@@ -11,7 +11,8 @@ pelvis over the start point, facing the start yaw, on the floor (h3d263 motions 
 
 Options (`job.options`): checkpoint (the bundle folder), steps, cfg, temperature, top_k,
 precision, root ("trajectory" | "tokens" | "generated"), pelvis_tokens ("fit" | "encode"),
-foot_fit_iters (foot-fit steps, `msq.tasks.foot_fit`; 0 = the tokens as sampled),
+foot_fit_iters (foot-fit steps of the samples along the plan, `msq.tasks.foot_fit`; 0 = the
+tokens as sampled; a "free" grounding's text-to-motion keeps its tokens as sampled),
 redraw_rounds. Bundles are loaded once per process and folder.
 """
 
@@ -92,14 +93,17 @@ def bundle_timing(options: dict[str, Any], default: str = DEFAULT_CHECKPOINT
 
 
 def sampling(options: dict[str, Any]) -> dict[str, Any]:
-    """The sampler's and the foot fit's keyword arguments (`msq.tasks.generate` and
-    `control_batch` take both) from the generation options."""
-    from msq.task_configs import FOOT_FIT_ITERS
-
     return {"steps": int(options.get("steps", 5)), "cfg_scale": float(options.get("cfg", 4.0)),
             "temperature": float(options.get("temperature", 1.0)),
-            "top_k": options.get("top_k"), "precision": options.get("precision", "fp32"),
-            "foot_fit_iters": int(options.get("foot_fit_iters", FOOT_FIT_ITERS))}
+            "top_k": options.get("top_k"), "precision": options.get("precision", "fp32")}
+
+
+def foot_fit_iters(options: dict[str, Any]) -> int:
+    """The foot-fit steps of the samples along a planned path (`control_batch`; text-only
+    generation keeps its tokens as sampled, as `msq generate` does by default)."""
+    from msq.task_configs import FOOT_FIT_ITERS
+
+    return int(options.get("foot_fit_iters", FOOT_FIT_ITERS))
 
 
 def place_at(joints: np.ndarray, xy: np.ndarray, yaw: float) -> np.ndarray:
@@ -141,6 +145,7 @@ def control(job: GenerationJob) -> list[Motion]:
                             seed=job.seed, heading=plan.yaw,
                             root=job.options.get("root", "trajectory"),
                             pelvis_tokens=job.options.get("pelvis_tokens", "fit"),
+                            foot_fit_iters=foot_fit_iters(job.options),
                             redraw_frames=job.frame_hook,
                             redraw_rounds=int(job.options.get("redraw_rounds", 1)),
                             **sampling(job.options))

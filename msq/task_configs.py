@@ -66,7 +66,8 @@ class GenerateConfig(SamplingConfig):
     text: str = "???"           # the description
     length: int | None = None   # frames at the tokenizer's fps; None = the length estimator
     num: int = 1                # samples of the text (outputs OUT_0.npz, OUT_1.npz, ...)
-    foot_fit_iters: int = FOOT_FIT_ITERS  # foot-fit steps (msq.tasks.foot_fit); 0 = as sampled
+    foot_fit_iters: int = 0     # foot-fit steps (msq.tasks.foot_fit; FOOT_FIT_ITERS = 60 is
+    #                             the measured setting); 0 = the tokens as sampled
 
 
 @dataclass
@@ -90,7 +91,7 @@ class InpaintConfig(SamplingConfig):
     fps: float | None = None    # the source's frame rate when its file stores none
     fit_iters: int = INPAINT_FIT_ITERS  # steps fitting the generated tokens to the kept part
     fit_reg: float = INPAINT_FIT_REG    # how strongly that fit holds the generated part
-    fit_feet: bool = True               # that fit also keeps planted feet still (foot fit terms)
+    fit_feet: bool = False              # that fit also keeps planted feet still (foot fit terms)
 
 
 @dataclass

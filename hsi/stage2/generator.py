@@ -8,7 +8,8 @@
       -> the canonical motion placed at the start pose (`hsi.generators.place_at`)
 
 Options (`job.options`): checkpoint (default checkpoints/msq-hsi), steps, cfg, temperature,
-top_k, precision, root, pelvis_tokens, redraw_rounds as `control`, and
+top_k, precision, root, pelvis_tokens, foot_fit_iters (follow=plan), redraw_rounds as
+`control`, and
     follow  "none" (default): the motion goes where the tokens take it, for the plan's length
             "plan": the planned pelvis path as fixed scale-1 tokens (`msq.tasks.control`) with
             the scene tokens beside the text; `root` as in `control`
@@ -28,7 +29,14 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from hsi.generators import GeneratorError, bundle_folder, bundle_timing, load_bundle, place_at
+from hsi.generators import (
+    GeneratorError,
+    bundle_folder,
+    bundle_timing,
+    foot_fit_iters,
+    load_bundle,
+    place_at,
+)
 from hsi.generators import sampling as sampling_options
 from hsi.registry import register
 
@@ -164,6 +172,7 @@ def scene(job: GenerationJob) -> list[Motion]:
                                 seed=job.seed, heading=plan.yaw,
                                 root=job.options.get("root", "trajectory"),
                                 pelvis_tokens=job.options.get("pelvis_tokens", "fit"),
+                                foot_fit_iters=foot_fit_iters(job.options),
                                 redraw_frames=job.frame_hook, redraw_rounds=rounds,
                                 condition=cond, **opts)
         return [m.copy(meta=dict(m.meta, **meta)) for m in motions]

@@ -49,7 +49,7 @@ class TasksEvalConfig:
     t2m_foot_fit_iters: int = 0
     inpaint_fit_iters: int = INPAINT_FIT_ITERS
     inpaint_fit_reg: float = INPAINT_FIT_REG
-    inpaint_fit_feet: bool = True
+    inpaint_fit_feet: bool = False
     edit_steps: int = 1
     edit_cfg: float = 1.0
     edit_remask: float = 1.0

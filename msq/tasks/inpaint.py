@@ -156,7 +156,7 @@ def inpaint(gen: Generator, motion: Motion, mode: str, *, text: str | None = Non
             top_k: int | None = None, cfg_scale: float = 1.0, seed: int | None = 0,
             precision: str = "fp32", keep_given: bool = True, blend_s: float = DEFAULT_BLEND_S,
             fit_iters: int = INPAINT_FIT_ITERS, fit_reg: float = INPAINT_FIT_REG,
-            fit_feet: bool = True) -> tuple[Motion, float]:
+            fit_feet: bool = False) -> tuple[Motion, float]:
     """Regenerate the part of `motion` (at the tokenizer's fps) that `mode` does not keep.
     `keep_given` (default): the output carries the kept frames / joints of the source as given
     and the generated part fitted to them (`msq.tasks.inpaint_keep`, seams blended over
@@ -170,7 +170,7 @@ def inpaint(gen: Generator, motion: Motion, mode: str, *, text: str | None = Non
     `meta["fixed"]` counts fixed tokens per scale. `fit_iters` > 0: the sampled tokens that are
     not the source's are fitted to the kept part (`msq.tasks.token_fit`, `fit_reg` weighing how
     far the generated part may move); `meta["sampled_kept_error_mm"]` is the kept-part error of
-    the ids as sampled. `fit_feet` (default): the same fit also keeps planted feet still and
+    the ids as sampled. `fit_feet`: the same fit also keeps planted feet still and
     the lowest foot on the ground it had over the generated frames (the skate and ground terms
     of `msq.tasks.foot_fit`; not in upper mode, which keeps the legs).
     The fit needs h3d263 (its joint formulas): with another representation the sampled tokens

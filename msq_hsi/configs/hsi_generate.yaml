@@ -27,7 +27,7 @@ top_k: null               # sample among the k most likely codes; null = all
 precision: fp32           # fp32 | bf16
 root: trajectory          # control: trajectory (ground path and heading written back) | tokens (the root the pelvis tokens decode to) | generated
 pelvis_tokens: fit        # control: fit (pelvis-scale tokens fitted to the plan, msq.tasks.token_fit) | encode
-foot_fit_iters: 60        # control and scene: the generated tokens fitted so planted feet stay still and the root follows the plan (msq.tasks.foot_fit); 0 = as sampled
+foot_fit_iters: 60        # control, and scene with follow=plan: the generated tokens fitted so planted feet stay still and the root follows the plan (msq.tasks.foot_fit); 0 = as sampled
 planner_options: {}       # e.g. {speed: 1.3, hold_s: 0.5} (hsi.planners.AstarConfig)
 hook_options: {}          # e.g. {rerank: {n: 8}, resample: {max_inside: 10}}
 scene_options: {}         # keyword options for the scene loader

@@ -6,7 +6,7 @@ keep: null          # temporal modes: fraction of frames kept (null = 0.3)
 fps: null           # the source's frame rate when its file stores none
 fit_iters: 100      # steps fitting the generated tokens so the decoded kept part is the source's (msq.tasks.token_fit; 0.77 s median for 196 frames on 2 idle threads); 0 = the tokens as sampled
 fit_reg: 0.1        # weight holding the generated part near what was sampled during that fit
-fit_feet: true      # that fit also keeps planted feet still and the lowest foot on its ground (msq.tasks.foot_fit's skate and ground terms)
+fit_feet: false     # that fit also keeps planted feet still and the lowest foot on its ground (msq.tasks.foot_fit's skate and ground terms)
 steps: 5
 cfg: 4.0
 checkpoint: checkpoints/msq-t2m   # generator bundle (msq.transformer_io.save_generator)

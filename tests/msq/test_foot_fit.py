@@ -144,3 +144,20 @@ def test_only_h3d263_tokenizers_are_foot_fitted(gen):
     # joints66 stores positions, not h3d263's channels: the fit's joint formulas do not apply
     assert not can_fit_feet(MSQTokenizer.from_pretrained(CHECKOUT / "checkpoints" /
                                                          "msq-joints66"))
+
+
+def test_inpainting_foot_terms_keep_the_kept_part(gen, cmu_dir):
+    from msq.io import load_bvh
+    from msq.tasks import inpaint
+
+    take = load_bvh(cmu_dir / "131_01.bvh").resample(20)
+    take = take.copy(joints=take.joints[:120])
+    plain, _ = inpaint(gen, take, "suffix", text="a person walks forward", cfg_scale=4.0)
+    feet, _ = inpaint(gen, take, "suffix", text="a person walks forward", cfg_scale=4.0,
+                      fit_feet=True)
+    assert not plain.meta["fit_feet"] and feet.meta["fit_feet"]
+    assert feet.meta["ids"] != plain.meta["ids"]            # the terms moved the fit
+    # the kept part stays within the issue's bar: 1.5x the tokenizer's own round trip
+    assert feet.meta["tokens_kept_error_mm"] < 1.5 * feet.meta["tokenizer_kept_error_mm"]
+    upper, _ = inpaint(gen, take, "upper", cfg_scale=4.0, fit_feet=True)
+    assert not upper.meta["fit_feet"]                       # upper keeps the legs

@@ -46,7 +46,7 @@ control_foot_fit_iters: 60  # msq.tasks.control foot_fit_iters= (msq.tasks.foot_
 t2m_foot_fit_iters: 0       # the foot fit of the t2m outputs (msq generate foot_fit_iters=); 0 = as sampled
 inpaint_fit_iters: 100      # msq.tasks.inpaint fit_iters= (0 = the sampled tokens as they are)
 inpaint_fit_reg: 0.1        # msq.tasks.inpaint fit_reg=
-inpaint_fit_feet: true      # msq.tasks.inpaint fit_feet=
+inpaint_fit_feet: false     # msq.tasks.inpaint fit_feet=
 edit_steps: 1               # the paper predicts an edit in one iteration
 edit_cfg: 1.0               # classifier-free guidance of editing (1 = none)
 edit_remask: 1.0            # msq.tasks.edit remask= (fraction of the source's tokens redrawn)
