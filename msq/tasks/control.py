@@ -47,7 +47,7 @@ in the motion's meta (`pelvis_error_cm` of the output, `tokens_pelvis_error_cm`,
 fitting). The generated motion is put back into the asked frame by the inverse
 transform and the pelvis error is measured there, over the T asked frames.
 
-Grounding (`foot_fit_iters=`, default `FOOT_FIT_ITERS`; 0 = the tokens as sampled): after
+The foot fit (`foot_fit_iters=`, default `FOOT_FIT_ITERS`; 0 = the tokens as sampled): after
 sampling, the ids of every generated scale (2..) are fitted through the decoder so that the
 root all scales decode to follows the asked path, planted feet stay still and the pose stays
 near what was sampled (`msq.tasks.foot_fit`; the figures in `meta["foot_fit"]`). It runs

@@ -6,7 +6,7 @@ heading: travel     # travel: the root faces where the pelvis goes | none: root 
 root: trajectory    # trajectory: the asked root replaces the decoded one (exact path) | tokens: the root the pelvis tokens decode to | generated: the root all scales decode to
 pelvis_tokens: fit  # fit: pelvis-scale tokens fitted to the path through the decoder (msq.tasks.token_fit) | encode: the encoder's ids of the path
 fit_iters: 40       # fitting steps (pelvis_tokens=fit; 0.22 s median for 196 frames on 2 threads)
-foot_fit_iters: 60  # the foot fit: every generated scale fitted so the decoded root follows the path and planted feet stay still (msq.tasks.foot_fit); 0 = as sampled
+foot_fit_iters: 60  # the foot fit: every generated scale fitted so the decoded root follows the path and planted feet stay still (msq.tasks.foot_fit; 0.56 s median for 160 frames on 2 threads); 0 = as sampled
 steps: 5
 cfg: 4.0
 checkpoint: checkpoints/msq-t2m   # generator bundle (msq.transformer_io.save_generator)
