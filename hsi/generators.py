@@ -98,12 +98,12 @@ def sampling(options: dict[str, Any]) -> dict[str, Any]:
             "top_k": options.get("top_k"), "precision": options.get("precision", "fp32")}
 
 
-def foot_fit_iters(options: dict[str, Any]) -> int:
+def foot_fit_iters(options: dict[str, Any]) -> Any:
     """The foot-fit steps of the samples along a planned path (`control_batch`; text-only
     generation keeps its tokens as sampled, as `msq generate` does by default)."""
     from msq.task_configs import FOOT_FIT_ITERS
 
-    return int(options.get("foot_fit_iters", FOOT_FIT_ITERS))
+    return options.get("foot_fit_iters", FOOT_FIT_ITERS)  # control_batch checks it
 
 
 def place_at(joints: np.ndarray, xy: np.ndarray, yaw: float) -> np.ndarray:

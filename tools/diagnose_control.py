@@ -10,7 +10,9 @@ frame, control rows in the asked frame, as `msq.tasks.control` measures them):
 - how the path becomes fixed tokens: control with heading travel / none / the real facing (the
   encoder's pelvis ids), and with the pelvis ids fitted to the path (`msq.tasks.token_fit`):
   their root when all scales are decoded, and the root the pelvis scale itself decodes to
-  (`root=tokens`, what control reports as the tokens alone);
+  (`root=tokens`, what control reports as the tokens alone), and with the foot fit on top
+  (`msq.tasks.foot_fit`, the default; every other row keeps the sampled tokens,
+  `foot_fit_iters=0`);
 - what the transformer does with fixed tokens: the real motion's scale-1 (and scale 1-2) tokens
   fixed, the rest generated;
 - the sampler: best of 8 draws by the tokens' own error, 3 redraw rounds of the frames more
@@ -95,13 +97,17 @@ def main(argv: list[str] | None = None) -> None:
         for label, heading in (("travel", "travel"), ("none", "none"),
                                ("the real facing", np.unwrap(facing(ref)))):
             m = control_batch(gen, traj, text, seed=i, root="generated", cfg_scale=args.cfg,
-                              heading=heading, pelvis_tokens="encode")[0]
+                              heading=heading, pelvis_tokens="encode", foot_fit_iters=0)[0]
             add(f"control, heading {label}", m.meta["generated_pelvis_error_cm"])
-        m = control_batch(gen, traj, text, seed=i, root="generated", cfg_scale=args.cfg)[0]
+        m = control_batch(gen, traj, text, seed=i, root="generated", cfg_scale=args.cfg,
+                          foot_fit_iters=0)[0]
         add("control travel, fitted pelvis tokens: the root all scales decode to",
             m.meta["generated_pelvis_error_cm"])
         add("control travel, fitted pelvis tokens: the root the pelvis scale decodes to "
             "(root=tokens)", m.meta["tokens_pelvis_error_cm"])
+        fitted = control_batch(gen, traj, text, seed=i, root="generated", cfg_scale=args.cfg)[0]
+        add("control travel, fitted pelvis tokens + the foot fit (the default): the root all "
+            "scales decode to", fitted.meta["generated_pelvis_error_cm"])
         cond = text_condition(gen, [text])[0]
         counts = token_counts(gen, [frames])
         for n in (1, 2):
@@ -113,7 +119,7 @@ def main(argv: list[str] | None = None) -> None:
             add(f"real scale{'s 1-2' if n == 2 else ' 1'} tokens fixed, the rest generated",
                 path_error(ids, frames, ref))
         best = control_batch(gen, traj, text, num=8, seed=i, root="generated",
-                             cfg_scale=args.cfg, pelvis_tokens="encode")
+                             cfg_scale=args.cfg, pelvis_tokens="encode", foot_fit_iters=0)
         add("control travel, best of 8 draws", min(m.meta["generated_pelvis_error_cm"]
                                                    for m in best))
 
@@ -121,13 +127,14 @@ def main(argv: list[str] | None = None) -> None:
             return [np.linalg.norm(m.joints[:, 0] - traj, axis=1) > 0.10 for m in motions]
 
         m = control_batch(gen, traj, text, seed=i, root="generated", cfg_scale=args.cfg,
-                          redraw_frames=off_path, redraw_rounds=3, pelvis_tokens="encode")[0]
+                          redraw_frames=off_path, redraw_rounds=3, pelvis_tokens="encode",
+                          foot_fit_iters=0)[0]
         add("control travel, 3 redraw rounds of frames > 10 cm off",
             m.meta["generated_pelvis_error_cm"])
         # two passes: the first output with the asked ground path written back, re-encoded;
         # its scale-1 tokens fixed (a path the tokenizer itself wrote), the rest drawn again
         first = control_batch(gen, traj, text, seed=i, root="generated", cfg_scale=args.cfg,
-                              pelvis_tokens="encode")[0]
+                              pelvis_tokens="encode", foot_fit_iters=0)[0]
         back = decode_features(gen, [torch.as_tensor(x)[None] for x in first.meta["ids"]],
                                [frames])[0].numpy()
         back[:, list(rep.integrated_channels)] = tf[:, list(rep.integrated_channels)]

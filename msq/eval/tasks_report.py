@@ -132,7 +132,8 @@ def _inpaint(sec: dict[str, Any]) -> list[str]:
                  "keeps the given part as given (msq.tasks.inpaint_keep); tokens alone: the "
                  "decoded tokens' own kept-part error before that, after fitting them to the "
                  f"kept part (msq.tasks.token_fit, {sec.get('fit_iters', 0)} steps, "
-                 f"fit_reg={sec.get('fit_reg', 0)}); sampled: the same for the ids as sampled; "
+                 f"fit_reg={sec.get('fit_reg', 0)}, fit_feet={sec.get('fit_feet', False)}); "
+                 "sampled: the same for the ids as sampled; "
                  "tokenizer's own: the kept-part error of the source's own tokens decoded (the "
                  "issue's bar is 1.5x it); seam step: the mean over windows of the largest mean "
                  "joint step across a seam (mm per frame)." + CLEAN_NOTE)

@@ -83,9 +83,13 @@ def foot_fit_loss(sampled: Tensor, goal: Tensor, weights: FootFitWeights, fps: f
     output carries the kept frames as given)."""
     sampled = fit_tensor(sampled, sampled.device)
     goal = fit_tensor(goal, sampled.device)
+    if where is not None and (np.asarray(where).dtype != bool if not isinstance(where, Tensor)
+                              else where.dtype != torch.bool):
+        raise ValueError("where: expected a (T,) bool mask of the frames to read, got "
+                         f"dtype {getattr(where, 'dtype', type(where))}")
     with torch.inference_mode(False):
         on = (torch.ones(len(sampled), dtype=torch.bool) if where is None else
-              torch.as_tensor(np.asarray(where, bool)).clone()).to(sampled.device)
+              torch.as_tensor(where).detach().cpu().clone()).to(sampled.device)
         steps = (on[1:] & on[:-1]).to(sampled.dtype)[:, None]                     # (T-1, 1)
         frames = on.to(sampled.dtype)
         if len(on) != len(sampled):
@@ -132,6 +136,8 @@ def fit_feet_ids(tokenizer: MSQTokenizer, ids: Sequence[Tensor], frames: int, *,
     if goal.ndim != 2 or goal.shape[1] != 3 or not 1 <= len(goal) <= frames:
         raise ValueError(f"goal: expected (K, 3) root positions with 1 <= K <= {frames}, "
                          f"got shape {tuple(goal.shape)}")
+    if not bool(torch.isfinite(goal).all()):
+        raise ValueError("goal: NaN or inf in the root positions")
     movable = [torch.zeros_like(i, dtype=torch.bool) if s in fixed_scales else i >= 0
                for s, i in enumerate(ids)]
     fit = fit_ids(tok, ids, movable, frames, foot_fit_loss(sampled, goal, weights, tok.fps),
@@ -162,6 +168,9 @@ def fit_feet_batch(tokenizer: MSQTokenizer, ids: Sequence[Tensor], frames: Seque
     """`fit_feet_ids` on each motion of a batch: ids per scale `(B, n_s_max)` and frames per
     motion -> (the fitted ids, same shapes; one `FootFit` per motion). `goal` is shared by
     every motion (trajectory control's asked path)."""
+    if len(frames) != ids[0].shape[0]:
+        raise ValueError(f"frames: {len(frames)} lengths for a batch of {ids[0].shape[0]} "
+                         "motions; expected one per motion")
     out = [i.clone().cpu() for i in ids]
     found = []
     for b, n in enumerate(frames):

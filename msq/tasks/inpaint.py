@@ -182,6 +182,8 @@ def inpaint(gen: Generator, motion: Motion, mode: str, *, text: str | None = Non
         check_fit(fit_iters, fit_reg)
     except ValueError as err:
         raise TaskError(str(err)) from None
+    if not isinstance(fit_feet, (bool, np.bool_)):
+        raise TaskError(f"fit_feet={fit_feet!r}: expected true or false")
     feats = motion_features(gen, motion)
     frames = check_frames(gen, len(feats), "source length")
     rep = gen.tokenizer.representation

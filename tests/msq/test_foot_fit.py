@@ -161,3 +161,21 @@ def test_inpainting_foot_terms_keep_the_kept_part(gen, cmu_dir):
     assert feet.meta["tokens_kept_error_mm"] < 1.5 * feet.meta["tokenizer_kept_error_mm"]
     upper, _ = inpaint(gen, take, "upper", cfg_scale=4.0, fit_feet=True)
     assert not upper.meta["fit_feet"]                       # upper keeps the legs
+
+
+def test_foot_fit_refuses_what_it_cannot_use(gen, walk):
+    from msq.tasks import inpaint
+    from msq.tasks.common import TaskError as Refused
+
+    goal = root_path(walk)
+    with pytest.raises(ValueError, match="where: expected a"):
+        foot_fit_loss(walk, goal, FootFitWeights(), 20.0, where=np.arange(len(walk)))
+    ids = gen.tokenizer.encode(walk.float()[None])
+    with pytest.raises(ValueError, match="goal: NaN or inf"):
+        fit_feet_ids(gen.tokenizer, ids, len(walk), goal=torch.full((10, 3), float("nan")))
+    with pytest.raises(ValueError, match="frames: 2 lengths for a batch of 1"):
+        fit_feet_batch(gen.tokenizer, ids, [len(walk), len(walk)])
+    from msq.motion import Motion
+
+    with pytest.raises(Refused, match="fit_feet='false': expected true or false"):
+        inpaint(gen, Motion(np.zeros((40, 22, 3)), 20.0), "suffix", fit_feet="false")

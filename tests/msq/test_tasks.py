@@ -120,7 +120,8 @@ def test_travel_heading_faces_where_the_pelvis_goes(gen):
 def test_control_fixes_the_trajectory_tokens(gen):
     t = np.arange(48) / 20.0
     traj = np.stack([1.0 + 1.2 * t, 2.0 + 0.3 * t, np.full_like(t, 0.9)], 1)
-    motion, err = control(gen, traj, "a person walks", seed=1, pelvis_tokens="encode")
+    motion, err = control(gen, traj, "a person walks", seed=1, pelvis_tokens="encode",
+                          foot_fit_iters=0)
     origin, yaw = canonical_transform(traj)
     feats = trajectory_features(rotate_z(traj - origin, yaw), gen.tokenizer.mean.numpy(), 48)
     want = encode_ids(gen, feats)
@@ -135,14 +136,14 @@ def test_control_fixes_the_trajectory_tokens(gen):
     arc = np.stack([3.0 * np.cos(angle), 3.0 * np.sin(angle), np.full(80, 0.95)], 1)
     o, y = canonical_transform(arc)
     arc_feats = trajectory_features(rotate_z(arc - o, y), gen.tokenizer.mean.numpy(), 80)
-    fitted, _ = control(gen, arc, "a person walks", seed=1)
+    fitted, _ = control(gen, arc, "a person walks", seed=1, foot_fit_iters=0)
     fit = fit_pelvis_ids(gen.tokenizer, arc_feats, root_path(torch.from_numpy(arc_feats)))
     assert fitted.meta["ids"][0] == fit.ids.tolist() != encode_ids(gen, arc_feats)[0][0].tolist()
     before, after = fitted.meta["pelvis_fit_cm"]
     assert after == pytest.approx(fit.fitted_error_m * 100) and after < before
     # root="tokens": the root the fixed pelvis tokens decode to carries the generated pose, and
     # its error is the tokens-alone figure the meta reports
-    own, own_err = control(gen, arc, "a person walks", seed=1, root="tokens")
+    own, own_err = control(gen, arc, "a person walks", seed=1, root="tokens", foot_fit_iters=0)
     assert own.meta["ids"] == fitted.meta["ids"]
     assert own_err == pytest.approx(fitted.meta["tokens_pelvis_error_cm"], rel=1e-6)
     assert own_err == pytest.approx(
@@ -158,7 +159,8 @@ def test_control_fixes_the_trajectory_tokens(gen):
     assert xy.max() < 1e-4 and motion.meta["generated_pelvis_error_cm"] > 5.0
     assert err == pytest.approx(np.abs(motion.joints[:, 0, 2] - traj[:, 2]).mean() * 100,
                                 rel=1e-3, abs=1e-3)
-    kept, err_kept = control(gen, traj, "a person walks", seed=1, root="generated")
+    kept, err_kept = control(gen, traj, "a person walks", seed=1, root="generated",
+                             pelvis_tokens="encode", foot_fit_iters=0)
     assert kept.meta["ids"] == motion.meta["ids"]                     # the same sample
     assert err_kept == pytest.approx(motion.meta["generated_pelvis_error_cm"], rel=1e-6)
     assert err_kept == pytest.approx(
