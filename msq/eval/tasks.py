@@ -60,13 +60,14 @@ def _generate(gen, texts: list[str], frames: list[int], cfg: TasksEvalConfig, se
               bar) -> list[np.ndarray]:
     from msq.tasks import generate_ids
     from msq.tasks.common import decode_features
-    from msq.tasks.foot_fit import can_fit_feet, fit_feet_batch
+    from msq.tasks.foot_fit import fit_feet_batch
+    from msq.tasks.token_fit import reads_features
 
     out: list[np.ndarray] = []
     for a in range(0, len(texts), cfg.batch):
         ids, fr = generate_ids(gen, texts[a:a + cfg.batch], frames[a:a + cfg.batch],
                                **cfg.sampling(seed * 100_003 + a))
-        if cfg.t2m_foot_fit_iters and can_fit_feet(gen.tokenizer):
+        if cfg.t2m_foot_fit_iters and reads_features(gen.tokenizer):
             ids, _ = fit_feet_batch(gen.tokenizer, ids, fr, iters=cfg.t2m_foot_fit_iters)
         out += [f.numpy() for f in decode_features(gen, ids, fr)]
         bar.update(len(fr))

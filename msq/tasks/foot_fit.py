@@ -42,7 +42,13 @@ from msq.task_configs import (
     FOOT_FIT_SOFTNESS,
     FootFitWeights,
 )
-from msq.tasks.token_fit import fit_ids, fit_tensor, joints_from_features, root_path
+from msq.tasks.token_fit import (
+    check_path,
+    fit_ids,
+    fit_tensor,
+    joints_from_features,
+    root_path,
+)
 
 if TYPE_CHECKING:
     from msq.tokenizer import MSQTokenizer
@@ -83,13 +89,14 @@ def foot_fit_loss(sampled: Tensor, goal: Tensor, weights: FootFitWeights, fps: f
     output carries the kept frames as given)."""
     sampled = fit_tensor(sampled, sampled.device)
     goal = fit_tensor(goal, sampled.device)
-    if where is not None and (np.asarray(where).dtype != bool if not isinstance(where, Tensor)
-                              else where.dtype != torch.bool):
-        raise ValueError("where: expected a (T,) bool mask of the frames to read, got "
-                         f"dtype {getattr(where, 'dtype', type(where))}")
     with torch.inference_mode(False):
-        on = (torch.ones(len(sampled), dtype=torch.bool) if where is None else
-              torch.as_tensor(where).detach().cpu().clone()).to(sampled.device)
+        on = torch.ones(len(sampled), dtype=torch.bool) if where is None else (
+            torch.as_tensor(np.asarray(where.detach().cpu() if isinstance(where, Tensor)
+                                       else where)))
+        if on.dtype != torch.bool:
+            raise ValueError(f"where: expected a (T,) bool mask of the frames to read, got "
+                             f"dtype {on.dtype}")
+        on = on.to(sampled.device)
         steps = (on[1:] & on[:-1]).to(sampled.dtype)[:, None]                     # (T-1, 1)
         frames = on.to(sampled.dtype)
         if len(on) != len(sampled):
@@ -133,11 +140,7 @@ def fit_feet_ids(tokenizer: MSQTokenizer, ids: Sequence[Tensor], frames: int, *,
         sampled = tok.decode([i.to(tok.mean.device) for i in ids],
                              lengths=[frames])[0, :frames].float()
     goal = root_path(sampled).detach() if goal is None else fit_tensor(goal, sampled.device)
-    if goal.ndim != 2 or goal.shape[1] != 3 or not 1 <= len(goal) <= frames:
-        raise ValueError(f"goal: expected (K, 3) root positions with 1 <= K <= {frames}, "
-                         f"got shape {tuple(goal.shape)}")
-    if not bool(torch.isfinite(goal).all()):
-        raise ValueError("goal: NaN or inf in the root positions")
+    check_path(goal, frames, "goal")
     movable = [torch.zeros_like(i, dtype=torch.bool) if s in fixed_scales else i >= 0
                for s, i in enumerate(ids)]
     fit = fit_ids(tok, ids, movable, frames, foot_fit_loss(sampled, goal, weights, tok.fps),
@@ -151,14 +154,6 @@ def fit_feet_ids(tokenizer: MSQTokenizer, ids: Sequence[Tensor], frames: int, *,
     return FootFit(ids=fit.ids, loss_before=fit.first_loss, loss_after=fit.best_loss,
                    pose_change_mm=float(change) * 1000.0,
                    path_error_cm=(float(before) * 100.0, float(after) * 100.0))
-
-
-def can_fit_feet(tokenizer: MSQTokenizer) -> bool:
-    """Whether the foot fit can read this tokenizer's raw features: it integrates joints with
-    h3d263's formulas (`token_fit.joints_from_features`), so joints66 and root-relative
-    tokenizers keep their tokens as sampled."""
-    return (tokenizer.config.representation == "h3d263"
-            and not getattr(tokenizer.config, "root_relative", False))
 
 
 def fit_feet_batch(tokenizer: MSQTokenizer, ids: Sequence[Tensor], frames: Sequence[int], *,

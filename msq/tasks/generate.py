@@ -26,7 +26,8 @@ from msq.tasks.common import (
     to_motion,
     token_counts,
 )
-from msq.tasks.foot_fit import can_fit_feet, fit_feet_batch
+from msq.tasks.foot_fit import fit_feet_batch
+from msq.tasks.token_fit import reads_features
 from msq.transformer import Condition
 
 if TYPE_CHECKING:
@@ -149,7 +150,7 @@ def generate(gen: Generator, texts: str | Sequence[str],
                                condition=condition, redraw=redraw,
                                redraw_rounds=redraw_rounds)
     fitted = None
-    if foot_fit_iters and can_fit_feet(gen.tokenizer):
+    if foot_fit_iters and reads_features(gen.tokenizer):
         ids, fitted = fit_feet_batch(gen.tokenizer, ids, frames, iters=int(foot_fit_iters))
     feats = decode_features(gen, ids, frames)
     meta = {"task": "generate", "steps": steps, "temperature": temperature, "top_k": top_k,

@@ -59,7 +59,7 @@ from msq.tasks.common import (
 )
 from msq.tasks.foot_fit import foot_fit_loss
 from msq.tasks.inpaint_keep import keep_frames, keep_joints, seam_step
-from msq.tasks.token_fit import fit_ids, kept_part_loss, root_path
+from msq.tasks.token_fit import fit_ids, kept_part_loss, reads_features, root_path
 
 if TYPE_CHECKING:
     from msq.transformer_io import Generator
@@ -214,7 +214,7 @@ def inpaint(gen: Generator, motion: Motion, mode: str, *, text: str | None = Non
     sampled_joints = rep.decode(sampled.numpy())
     tok = gen.tokenizer
     # the fit reads joints through h3d263's formulas in the tokenizer's raw space
-    fits = fit_iters > 0 and rep.name == "h3d263" and not tok.config.root_relative
+    fits = fit_iters > 0 and reads_features(tok)
     if fits:
         free = torch.zeros(sampled.shape, dtype=torch.bool)
         if mode in TEMPORAL:

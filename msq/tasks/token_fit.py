@@ -66,6 +66,22 @@ def _yaw(raw: Tensor) -> tuple[Tensor, Tensor, Tensor, Tensor]:
         sin * vx + cos * vz, dim=-1)
 
 
+def reads_features(tokenizer: MSQTokenizer) -> bool:
+    """Whether the fits here can read this tokenizer's raw features: they integrate joints with
+    h3d263's formulas (`joints_from_features`), so joints66 and root-relative tokenizers keep
+    their tokens as sampled."""
+    return tokenizer.config.representation == "h3d263" and not tokenizer.config.root_relative
+
+
+def check_path(path: Tensor, frames: int, name: str) -> None:
+    """ValueError unless `path` is `(K, 3)` finite root positions with 1 <= K <= `frames`."""
+    if path.ndim != 2 or path.shape[1] != 3 or not 1 <= len(path) <= frames:
+        raise ValueError(f"{name}: expected (K, 3) root positions with 1 <= K <= {frames}, "
+                         f"got shape {tuple(path.shape)}")
+    if not bool(torch.isfinite(path).all()):
+        raise ValueError(f"{name}: NaN or inf in the root positions")
+
+
 def root_path(raw: Tensor) -> Tensor:
     """Raw h3d263 features `(..., T, 263)` -> root positions `(..., T, 3)` (canonical y-up),
     differentiable: `msq.representation.h3d263.recover_root` written in torch."""
@@ -193,11 +209,7 @@ def fit_pelvis_ids(tokenizer: MSQTokenizer, feats: Any, target: Any | None = Non
     raw = fit_tensor(feats, tokenizer.mean.device)
     frames = len(raw)
     goal = root_path(raw) if target is None else fit_tensor(target, raw.device)
-    if goal.ndim != 2 or goal.shape[1] != 3 or not 1 <= len(goal) <= frames:
-        raise ValueError(f"target: expected (K, 3) root positions with 1 <= K <= {frames}, "
-                         f"got shape {tuple(goal.shape)}")
-    if not bool(torch.isfinite(goal).all()):
-        raise ValueError("target: NaN or inf in the root positions")
+    check_path(goal, frames, "target")
     tok = tokenizer
     with torch.no_grad():  # the encoder's ids and their values before rounding
         x, lengths, _ = tok._prepare(raw[None], None)

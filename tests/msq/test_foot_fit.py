@@ -137,12 +137,12 @@ def test_bad_foot_fit_settings(gen):
 
 
 def test_only_h3d263_tokenizers_are_foot_fitted(gen):
-    from msq.tasks.foot_fit import can_fit_feet
+    from msq.tasks.token_fit import reads_features
     from msq.tokenizer import MSQTokenizer
 
-    assert can_fit_feet(gen.tokenizer)
+    assert reads_features(gen.tokenizer)
     # joints66 stores positions, not h3d263's channels: the fit's joint formulas do not apply
-    assert not can_fit_feet(MSQTokenizer.from_pretrained(CHECKOUT / "checkpoints" /
+    assert not reads_features(MSQTokenizer.from_pretrained(CHECKOUT / "checkpoints" /
                                                          "msq-joints66"))
 
 
